@@ -1,0 +1,1 @@
+"""eva-gym: see README.md."""

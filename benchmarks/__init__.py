@@ -1,0 +1,1 @@
+"""eva-gym benchmarks: python -m benchmarks."""

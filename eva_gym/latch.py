@@ -1,0 +1,226 @@
+"""Grasp latch: the one place that decides whether a hand holds a rail, and reads what it carries.
+
+A grasp is a MuJoCo weld between the hand (link 7) and the world. ``grasp(hand)`` succeeds only
+when the grasp site is within the robot's capture distance of a graspable (a rail's axis segment,
+or the surface plane at its standoff where the scenario makes the surface graspable) and the hand
+moves slower than the capture speed. The weld then holds the hand where it is: its relative pose is
+written into ``eq_data`` at activation, so there is no snap. ``release(hand)`` frees it.
+
+While held, :meth:`GraspLatch.update` (call it after every ``mj_step``) reads the wrench the rail
+exerts on the hand, in the world frame about the grasp site, from the weld's constraint force.
+A load above the gripper's rating (force or torque) for longer than the slip time releases the
+hand and reports a ``slip`` event: it is never silently held.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from eva_gym.robot import RobotInfo, TORSO_BODY, grasp_site, hand_body
+from eva_gym.scenario import HANDS, Scenario
+
+SURFACE_ID = -1
+"""Graspable id of the surface itself (rails are 0..len(handrails)-1)."""
+
+# eq_data layout of a weld: the weld point in body2's frame (3), the same point in body1's frame
+# (3; MJCF's relpose position), relative orientation quat (4), torquescale, flag. The position
+# error is (x1 + R1 data[3:6]) - (x2 + R2 data[0:3]), so both must name the same material point.
+_ANCHOR, _RELPOS, _RELQUAT = slice(0, 3), slice(3, 6), slice(6, 10)
+
+
+@dataclass(frozen=True)
+class GraspPoint:
+    """Nearest point of a graspable to a query point, world frame."""
+
+    graspable: int
+    """Rail index, or SURFACE_ID."""
+    point_W: np.ndarray
+    distance: float
+    """m from the query point."""
+    s: float
+    """Arc length along the rail from its start, m (0 for the surface)."""
+
+
+def nearest_graspable(scenario: Scenario, p_W) -> GraspPoint | None:
+    """The closest rail-axis (or surface) point to ``p_W`` among the scenario's graspables."""
+    p = np.asarray(p_W, dtype=float)
+    best: GraspPoint | None = None
+    for i, rail in enumerate(scenario.handrails):
+        a, b = rail.axis_W(scenario.surface)
+        ab = b - a
+        t = float(np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0))
+        q = a + t * ab
+        dist = float(np.linalg.norm(p - q))
+        if best is None or dist < best.distance:
+            best = GraspPoint(i, q, dist, t * float(np.linalg.norm(ab)))
+    surf = scenario.surface
+    if surf.graspable:
+        n = surf.normal_at()
+        base = np.array([0.0, 0.0, surf.height]) + surf.standoff * n  # a point of the grasp plane
+        q = p - np.dot(p - base, n) * n
+        dist = float(abs(np.dot(p - base, n)))
+        if best is None or dist < best.distance:
+            best = GraspPoint(SURFACE_ID, q, dist, 0.0)
+    return best
+
+
+@dataclass
+class Hold:
+    """What a latched hand holds."""
+
+    graspable: int
+    point_W: np.ndarray
+    """Nearest graspable point at the moment of the grasp, m."""
+    s: float
+    offset_m: float
+    """Distance of the grasp site from that point when latched."""
+    t_latched: float
+    over_limit_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class GraspEvent:
+    hand: str
+    kind: str
+    """'grasp', 'release', 'slip' or 'refused'."""
+    time: float
+    graspable: int | None = None
+    point_W: np.ndarray | None = None
+    reason: str = ""
+
+
+@dataclass
+class GraspLatch:
+    """Grasp and release for both hands of one (model, data) pair."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    scenario: Scenario
+    robot: RobotInfo
+    holds: dict[str, Hold | None] = field(default_factory=lambda: {h: None for h in HANDS})
+    wrench_W: dict[str, np.ndarray] = field(default_factory=lambda: {h: np.zeros(6) for h in HANDS})
+
+    def __post_init__(self) -> None:
+        m = self.model
+        self._eq = {h: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"{h}_grasp_weld") for h in HANDS}
+        self._body = {h: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, hand_body(h)) for h in HANDS}
+        self._site = {h: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, grasp_site(h)) for h in HANDS}
+        self._torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
+        if min(self._eq.values()) < 0:
+            raise ValueError("model has no grasp welds: build it with eva_gym.scene.build_scene")
+        self._efc_mask = np.zeros(0)
+        self._qfrc = np.zeros(m.nv)
+        self._vel = np.zeros(6)
+
+    # ------------------------------------------------------------------ queries
+    def is_latched(self, hand: str) -> bool:
+        return self.holds[hand] is not None
+
+    def site_W(self, hand: str) -> np.ndarray:
+        return self.data.site_xpos[self._site[hand]]
+
+    def hand_speed(self, hand: str) -> float:
+        """Linear speed of the grasp site in the world frame, m/s."""
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site[hand], self._vel, 0)
+        return float(np.linalg.norm(self._vel[3:]))
+
+    # ------------------------------------------------------------------ commands
+    def grasp(self, hand: str) -> GraspEvent:
+        """Try to latch ``hand``; returns a 'grasp' event or a 'refused' one with the reason."""
+        t = float(self.data.time)
+        if hand not in HANDS:
+            raise ValueError(f"hand: expected one of {HANDS}, got {hand!r}")
+        if self.holds[hand] is not None:
+            h = self.holds[hand]
+            return GraspEvent(hand, "refused", t, h.graspable, h.point_W, "already latched")
+        p = self.site_W(hand).copy()
+        hit = nearest_graspable(self.scenario, p)
+        if hit is None:
+            return GraspEvent(hand, "refused", t, reason="nothing graspable in this scenario")
+        if hit.distance > self.robot.capture_distance_m:
+            return GraspEvent(hand, "refused", t, hit.graspable, hit.point_W,
+                              f"{hit.distance:.3f} m from the nearest graspable (capture {self.robot.capture_distance_m} m)")
+        speed = self.hand_speed(hand)
+        if speed > self.robot.capture_speed_mps:
+            return GraspEvent(hand, "refused", t, hit.graspable, hit.point_W,
+                              f"hand moving {speed:.3f} m/s (capture speed {self.robot.capture_speed_mps} m/s)")
+        self._activate(hand, p)
+        self.holds[hand] = Hold(hit.graspable, hit.point_W, hit.s, hit.distance, t)
+        return GraspEvent(hand, "grasp", t, hit.graspable, hit.point_W)
+
+    def release(self, hand: str, kind: str = "release", reason: str = "") -> GraspEvent | None:
+        """Free ``hand``; None if it was not latched."""
+        h = self.holds[hand]
+        if h is None:
+            return None
+        self.data.eq_active[self._eq[hand]] = 0
+        self.holds[hand] = None
+        self.wrench_W[hand] = np.zeros(6)
+        return GraspEvent(hand, kind, float(self.data.time), h.graspable, h.point_W, reason)
+
+    def reset(self) -> None:
+        for hand in HANDS:
+            self.data.eq_active[self._eq[hand]] = 0
+            self.holds[hand] = None
+            self.wrench_W[hand] = np.zeros(6)
+
+    def _activate(self, hand: str, p_site_W: np.ndarray) -> None:
+        """Weld the hand to the world at its current pose, about the grasp site (zero residual)."""
+        m, d, eq, b = self.model, self.data, self._eq[hand], self._body[hand]
+        R1 = d.xmat[b].reshape(3, 3)
+        q1 = d.xquat[b]
+        eqd = m.eq_data[eq]
+        eqd[_ANCHOR] = p_site_W  # the weld point, in body2's (world) frame
+        eqd[_RELPOS] = R1.T @ (p_site_W - d.xpos[b])  # the same point, in the hand's frame
+        conj = np.zeros(4)
+        mujoco.mju_negQuat(conj, q1)
+        eqd[_RELQUAT] = conj
+        d.eq_active[eq] = 1
+
+    # ------------------------------------------------------------------ per-step readout
+    def update(self, dt: float | None = None) -> list[GraspEvent]:
+        """After ``mj_step``: read each held hand's wrench, release it if it slips; events."""
+        dt = self.model.opt.timestep if dt is None else dt
+        events: list[GraspEvent] = []
+        for hand in HANDS:
+            h = self.holds[hand]
+            if h is None:
+                continue
+            w = self._read_wrench(hand)
+            self.wrench_W[hand] = w
+            f, tau = float(np.linalg.norm(w[:3])), float(np.linalg.norm(w[3:]))
+            if f > self.robot.grip_force_limit_N or tau > self.robot.grip_torque_limit_Nm:
+                h.over_limit_s += dt
+                if h.over_limit_s > self.robot.grip_slip_time_s + 1e-12:
+                    events.append(self.release(hand, "slip",
+                                               f"load {f:.1f} N, {tau:.2f} N m over the grip rating "
+                                               f"({self.robot.grip_force_limit_N} N, {self.robot.grip_torque_limit_Nm} N m)"))
+            else:
+                h.over_limit_s = 0.0
+        return events
+
+    def _read_wrench(self, hand: str) -> np.ndarray:
+        """Wrench [f; tau] on the hand from its weld, world frame, torque about the grasp site.
+
+        Valid right after mj_step: efc_* and the kinematics (xpos, xmat, site_xpos) then all
+        describe the state at the start of the step. The weld's generalized force on the torso's
+        free joint is J^T f restricted to the base: [f_W; R^T (tau_O + (p - o) x f)] for a wrench
+        acting at p, with o the torso origin. Solving that 6x6 relation gives the wrench exactly.
+        """
+        m, d = self.model, self.data
+        nefc = d.nefc
+        if nefc == 0:
+            return np.zeros(6)
+        rows = (d.efc_type[:nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id[:nefc] == self._eq[hand])
+        if not rows.any():
+            return np.zeros(6)
+        force = np.where(rows, d.efc_force[:nefc], 0.0)
+        mujoco.mj_mulJacTVec(m, d, self._qfrc, force)
+        R = d.xmat[self._torso].reshape(3, 3)
+        o = d.xpos[self._torso]
+        p = d.site_xpos[self._site[hand]]
+        f = self._qfrc[0:3].copy()
+        tau_o = R @ self._qfrc[3:6]
+        return np.concatenate([f, tau_o - np.cross(p - o, f)])

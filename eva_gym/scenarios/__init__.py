@@ -1,0 +1,1 @@
+"""Built-in scenarios as YAML data: load them with ``eva_gym.load_scenario(name)``."""
