@@ -22,8 +22,8 @@
     <numeric name="grasp_capture_distance" data="0.03"/>
     <numeric name="grasp_capture_speed" data="0.10"/>
     <!-- Gripper rating: a held load above these slips the grasp (N, N m). -->
-    <numeric name="grip_force_limit" data="150"/>
-    <numeric name="grip_torque_limit" data="10"/>
+    <numeric name="grip_force_limit" data="300"/>
+    <numeric name="grip_torque_limit" data="40"/>
     <!-- ... for longer than this, s (a latch transient is not a slip). -->
     <numeric name="grip_slip_time" data="0.02"/>
   </custom>
@@ -61,7 +61,7 @@
       <geom name="head_geom" class="torso" type="sphere" pos="0 0 0.5365" size="0.11"/>
       <site name="torso_site" pos="0 0 0"/>
       <!-- Head range camera (paper Sec. II) looking at the hands' workspace. -->
-      <camera name="head_depth" pos="0.10 0 0.54" xyaxes="0 -1 0 0.9701 0 0.2425" fovy="75"/>
+      <camera name="head_depth" pos="0.14 0 0.52" xyaxes="0 -1 0 0.866 0 0.5" fovy="80"/>
       <body name="left_link1" pos="0 0.25 0.33">
         <joint name="left_shoulder_pitch" class="arm_joint" axis="0 1 0" range="-2.9671 2.9671"/>
         <inertial pos="0 0 -0.14" mass="2.741" fullinertia="0.0124 0.0042 0.0136 3.6e-05 7.1e-05 -0.0002"/>
