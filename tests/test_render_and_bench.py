@@ -1,0 +1,27 @@
+"""Headless rendering of a scenario, and the benchmark runner's JSON report."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from eva_gym.render import render_scenario
+
+
+def test_render_rgb_and_depth_headless():
+    rgb, depth = render_scenario("along_rail", width=160, height=120)
+    assert rgb.shape == (120, 160, 3) and rgb.dtype == np.uint8
+    assert rgb.std() > 10  # a scene, not a blank frame
+    assert depth.shape == (120, 160) and np.all(np.isfinite(depth))
+    # the head camera sees the surface ~0.5-2.5 m away and the arms closer
+    assert 0.05 < depth.min() < 0.6 and 0.8 < depth.max() < 5.0
+
+
+def test_benchmark_runner_writes_json(tmp_path):
+    out = tmp_path / "bench.json"
+    subprocess.run([sys.executable, "-m", "benchmarks", "--quick", "--only", "physics", "--json", str(out)],
+                   check=True, capture_output=True, text=True)
+    report = json.loads(out.read_text())
+    rates = report["raw_physics_steps_per_s"]
+    assert {"along_rail", "along_rail_latched", "multi_rail", "surface", "grasp_reach"} <= set(rates)
+    assert all(r > 1000 for r in rates.values())
