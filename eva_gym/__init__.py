@@ -15,3 +15,5 @@ from eva_gym.scenario import (  # noqa: F401
 )
 
 __version__ = "0.1.0"
+
+from eva_gym import registration as _registration  # noqa: E402,F401  (registers the Gymnasium ids)

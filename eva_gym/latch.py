@@ -13,6 +13,7 @@ hand and reports a ``slip`` event: it is never silently held.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -20,6 +21,9 @@ import numpy as np
 
 from eva_gym.robot import RobotInfo, TORSO_BODY, grasp_site, hand_body
 from eva_gym.scenario import HANDS, Scenario
+
+_EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+"""As a plain int: comparing an array with the pybind enum costs ~10 us a call."""
 
 SURFACE_ID = -1
 """Graspable id of the surface itself (rails are 0..len(handrails)-1)."""
@@ -113,6 +117,7 @@ class GraspLatch:
         self._efc_mask = np.zeros(0)
         self._qfrc = np.zeros(m.nv)
         self._vel = np.zeros(6)
+        self._cross = np.zeros(3)
 
     # ------------------------------------------------------------------ queries
     def is_latched(self, hand: str) -> bool:
@@ -190,7 +195,7 @@ class GraspLatch:
                 continue
             w = self._read_wrench(hand)
             self.wrench_W[hand] = w
-            f, tau = float(np.linalg.norm(w[:3])), float(np.linalg.norm(w[3:]))
+            f, tau = math.sqrt(w[0:3] @ w[0:3]), math.sqrt(w[3:6] @ w[3:6])
             if f > self.robot.grip_force_limit_N or tau > self.robot.grip_torque_limit_Nm:
                 h.over_limit_s += dt
                 if h.over_limit_s > self.robot.grip_slip_time_s + 1e-12:
@@ -213,7 +218,7 @@ class GraspLatch:
         nefc = d.nefc
         if nefc == 0:
             return np.zeros(6)
-        rows = (d.efc_type[:nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id[:nefc] == self._eq[hand])
+        rows = (d.efc_type[:nefc] == _EQUALITY) & (d.efc_id[:nefc] == self._eq[hand])
         if not rows.any():
             return np.zeros(6)
         force = np.where(rows, d.efc_force[:nefc], 0.0)
@@ -221,6 +226,9 @@ class GraspLatch:
         R = d.xmat[self._torso].reshape(3, 3)
         o = d.xpos[self._torso]
         p = d.site_xpos[self._site[hand]]
-        f = self._qfrc[0:3].copy()
-        tau_o = R @ self._qfrc[3:6]
-        return np.concatenate([f, tau_o - np.cross(p - o, f)])
+        w = np.empty(6)
+        w[0:3] = self._qfrc[0:3]
+        # mju_cross: np.cross costs ~50 us a call, more than the rest of the readout together
+        mujoco.mju_cross(self._cross, p - o, w[0:3])
+        w[3:6] = R @ self._qfrc[3:6] - self._cross
+        return w

@@ -1,0 +1,122 @@
+"""Env throughput: EvaHandrail-v0 steps/s against the raw physics ceiling of the same scene.
+
+Keys (``python -m benchmarks``):
+
+- ``env_steps_per_s``: ``gymnasium.make("EvaHandrail-v0")`` (default wrappers), per policy:
+  ``hold`` (zero targets, both hands held: the welded physics every step) and ``random``
+  (uniformly random actions, episodes reset when they end).
+- ``env_to_raw_ratio``: env steps/s divided by (raw ``mj_step``/s / physics steps per env step),
+  raw measured in the same run on the same model: ``hold`` against the model with both welds
+  active and the servos holding, ``random`` against the scene's free-floating start state (the
+  cheaper, faster ceiling, so the ratio is conservative). Target >= 0.75.
+- ``humanoid_v5_steps_per_s``: Gymnasium's ``Humanoid-v5``, random actions, for reference.
+- ``sim_seconds_per_wall_second``: simulated seconds per wall second of the env, per policy
+  (target >= 40 on one core).
+
+Each figure is the median of interleaved repeats (the machines are shared and noisy), each
+ratio taken from an env run and the raw run right after it.
+"""
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import eva_gym  # noqa: F401
+
+
+def _rate(fn, n: int) -> float:
+    t = time.perf_counter()
+    fn(n)
+    return n / (time.perf_counter() - t)
+
+
+def _env_runner(env, policy: str):
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    hold = np.zeros(env.action_space.shape, np.float32)
+    hold[[3, 7]] = 1.0
+    actions = [env.action_space.sample() for _ in range(256)]
+
+    def run(k):
+        for i in range(k):
+            a = hold if policy == "hold" else actions[i & 255]
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+    run(50)
+    return run
+
+
+def _raw_runner(m, d):
+    def run(k):
+        for _ in range(k):
+            mujoco.mj_step(m, d)
+    run(100)
+    return run
+
+
+def run(quick: bool = True) -> dict:
+    n_env, n_raw, rep = (1000, 20000, 5) if quick else (5000, 100000, 9)
+    env = gym.make("EvaHandrail-v0")
+    u = env.unwrapped
+    fs = u.frame_skip
+
+    # raw ceilings on copies of the same model (servo actuators included)
+    env.reset(seed=0)
+    m_hold = u.model.__copy__()
+    d_hold = mujoco.MjData(m_hold)
+    mujoco.mj_copyData(d_hold, u.model, u.data)  # both welds active, servos holding
+    m_free = u.model.__copy__()
+    d_free = mujoco.MjData(m_free)
+    mujoco.mj_resetDataKeyframe(m_free, d_free, u.scene.start_key)  # welds off: free floating
+    d_free.ctrl[u._arm_act] = d_free.qpos[u._arm_q]
+    raw = {"hold": _raw_runner(m_hold, d_hold), "random": _raw_runner(m_free, d_free)}
+    envs = {}
+    for p in ("hold", "random"):
+        e = gym.make("EvaHandrail-v0")
+        envs[p] = (e, _env_runner(e, p))
+
+    hum = gym.make("Humanoid-v5")
+    hum.reset(seed=0)
+    hum.action_space.seed(0)
+    hacts = [hum.action_space.sample() for _ in range(256)]
+
+    def hrun(k):
+        for i in range(k):
+            _, _, term, trunc, _ = hum.step(hacts[i & 255])
+            if term or trunc:
+                hum.reset()
+    hrun(50)
+
+    # interleaved repeats: each ratio pairs an env run with a raw run taken right after it
+    env_r = {p: [] for p in envs}
+    raw_r = {p: [] for p in envs}
+    ratio = {p: [] for p in envs}
+    hum_r = []
+    for _ in range(rep):
+        for p, (_, runner) in envs.items():
+            env_r[p].append(_rate(runner, n_env))
+            raw_r[p].append(_rate(raw[p], n_raw))
+            ratio[p].append(env_r[p][-1] / (raw_r[p][-1] / fs))
+        hum_r.append(_rate(hrun, n_env))
+    for e, _ in envs.values():
+        e.close()
+    env.close()
+    hum.close()
+    med = lambda xs: float(np.median(xs))  # noqa: E731
+    return {
+        "env_steps_per_s": {p: med(v) for p, v in env_r.items()},
+        "env_to_raw_ratio": {p: med(v) for p, v in ratio.items()},
+        "raw_mj_steps_per_s": {"welded": med(raw_r["hold"]), "free": med(raw_r["random"])},
+        "humanoid_v5_steps_per_s": med(hum_r),
+        "sim_seconds_per_wall_second": {p: med(v) * u.dt for p, v in env_r.items()},
+    }
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(run(quick=True), indent=2))

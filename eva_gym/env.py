@@ -1,0 +1,623 @@
+"""The EVA handrail environments (``EvaHandrail-v0``, ``EvaMultiHandrail-v0``, ``EvaReach-v0``)."""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from eva_gym.latch import GraspEvent, GraspLatch
+from eva_gym.rewards import REWARD_TERMS, RewardWeights, reward_terms
+from eva_gym.robot import TORSO_BODY, grasp_site, rpy_to_quat_wxyz
+from eva_gym.scenario import HANDS, Pose, Scenario, ScenarioError, load_scenario
+from eva_gym.scene import build_scene, new_model
+from eva_gym.tasks import TASKS
+from eva_gym.trackers import HandTracker, JointServoTracker
+
+CONTROL_MODES = ("hand_target", "joint_torque")
+RENDER_MODES = ("human", "rgb_array", "depth_array")
+FAILURES = ("floated_away", "surface_too_close", "diverged")
+_GRASP_BALANCE = {"grasp": 1, "release": -1, "slip": -1}
+NOT_HELD = -2
+"""``info["latched"][hand]["graspable"]`` of a free hand (rails are 0.., the surface -1)."""
+
+DEFAULT_CAMERA_CONFIG = {"trackbodyid": 1, "distance": 3.2, "elevation": -25.0, "azimuth": 135.0,
+                         "lookat": np.array([0.3, 0.0, 0.2])}
+
+# observation_structure: name -> size, in order (see the class docstring for frames and units)
+OBSERVATION_STRUCTURE = {
+    "torso_position_error_W": 3,
+    "torso_rotation_error": 3,
+    "torso_linear_velocity_W": 3,
+    "torso_angular_velocity_B": 3,
+    "joint_positions": 14,
+    "joint_velocities": 14,
+    "hand_positions_B": 6,
+    "hand_velocities_B": 6,
+    "latched": 2,
+    "nearest_rail_point_B": 6,
+    "hand_to_rail_B": 6,
+    "time_left": 1,
+}
+OBS_DIM = sum(OBSERVATION_STRUCTURE.values())
+
+_BADQPOS, _BADQVEL, _BADQACC = (int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
+                                int(mujoco.mjtWarning.mjWARN_BADQACC))
+_DIVERGED_STATE = 1e6
+"""A |qvel| (m/s or rad/s) or |qpos| (m) beyond this is physics gone wrong, not a motion."""
+
+
+def _rpy(xmat) -> np.ndarray:
+    """:func:`eva_gym.robot.matrix_to_rpy` of a flat 3x3 matrix, in float arithmetic (per step)."""
+    r = xmat.tolist()
+    s = -r[6]
+    return np.array([math.atan2(r[7], r[8]), math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)),
+                     math.atan2(r[3], r[0])])
+
+
+def _event_dict(e: GraspEvent) -> dict:
+    """A grasp event as plain data (dicts and arrays compare and pickle in vector envs)."""
+    return {"hand": e.hand, "kind": e.kind, "time": e.time, "graspable": e.graspable,
+            "point_W": None if e.point_W is None else np.array(e.point_W), "reason": e.reason}
+
+
+class EvaHandrailEnv(gym.Env):
+    r"""A free-floating two-arm humanoid (93 kg torso) that moves only by grasping handrails.
+
+    ## Description
+
+    The robot of Ramon et al. floats without gravity or thrusters above a station surface. Its
+    grippers latch onto handrails (a weld made by :class:`eva_gym.latch.GraspLatch` when the grasp
+    site is within 3 cm of a rail axis and slower than 0.1 m/s) and release them; pulling on a
+    held rail moves the torso. The task comes from a :class:`eva_gym.scenario.Scenario`:
+    ``EvaHandrail-v0`` runs ``along_rail`` (0.6 m along x and -0.25 rad of yaw over two parallel
+    rails, T = 10 s), ``EvaMultiHandrail-v0`` runs ``multi_rail`` (1 m over five staggered rails,
+    T = 16 s), ``EvaReach-v0`` runs :func:`eva_gym.tasks.reach_scenario` (the left hand holds, the
+    right hand starts 7 cm beside a rail and must latch it; T = 3 s).
+
+    Physics runs at 1 kHz (robot.xml); the agent acts every ``frame_skip`` physics steps
+    (default 20: 50 Hz).
+
+    ## Action space
+
+    ``control_mode="hand_target"`` (default): ``Box(-1, 1, (8,), float32)``.
+
+    | idx | action                                   | maps to                                        |
+    |-----|------------------------------------------|------------------------------------------------|
+    | 0-2 | left grasp-site target, torso frame x y z | ``p_bar_left + epsilon * a`` (Eq. 13 box), m   |
+    | 3   | left grasp command                       | > 0: close / hold; <= 0: open                  |
+    | 4-6 | right grasp-site target, torso frame     | ``p_bar_right + epsilon * a``, m               |
+    | 7   | right grasp command                      | > 0: close / hold; <= 0: open                  |
+
+    ``p_bar`` and ``epsilon`` are ``RobotInfo.p_bar_B`` and ``workspace_half_extent_m``
+    (robot.xml). A tracker follows the targets at the physics rate (default
+    :class:`eva_gym.trackers.JointServoTracker`: an IK step per env step, joint PD servos inside
+    MuJoCo; any :class:`eva_gym.trackers.HandTracker` may be passed as ``tracker=``).
+
+    ``control_mode="joint_torque"``: ``Box(-1, 1, (16,), float32)``: indices 0-6 the left arm's
+    torques and 7-13 the right arm's (shoulder pitch, shoulder roll, upper-arm yaw, elbow,
+    forearm yaw, wrist pitch, wrist yaw), each scaled by its actuator's ``ctrlrange`` (87 or
+    12 N m); 14 and 15 the left and right grasp commands. Use ``frame_skip=1`` for 1 kHz control.
+
+    A grasp command > 0 on a free hand tries to latch it at every env step (it latches as soon as
+    the hand is within the capture distance and slow enough); <= 0 releases a held hand. Values
+    outside [-1, 1] are clipped; NaN or inf raises ``ValueError`` naming the index; a wrong shape
+    raises ``ValueError``.
+
+    ## Observation space
+
+    ``Box(-inf, inf, (67,), float64)``; ``env.unwrapped.observation_structure`` maps each part to
+    its slice:
+
+    | slice | part                       | frame / unit                                            |
+    |-------|----------------------------|---------------------------------------------------------|
+    | 0-2   | torso_position_error_W     | torso CoM minus goal position, world, m                 |
+    | 3-5   | torso_rotation_error       | rotation vector of R_goal^T R, goal frame, rad          |
+    | 6-8   | torso_linear_velocity_W    | world, m/s                                              |
+    | 9-11  | torso_angular_velocity_B   | torso frame, rad/s                                      |
+    | 12-25 | joint_positions            | left 7 then right 7, rad                                |
+    | 26-39 | joint_velocities           | rad/s                                                   |
+    | 40-45 | hand_positions_B           | grasp sites (left, right), torso frame, m               |
+    | 46-51 | hand_velocities_B          | grasp-site velocity relative to the torso, torso frame  |
+    | 52-53 | latched                    | 1 if the hand holds a rail, else 0                      |
+    | 54-59 | nearest_rail_point_B       | nearest graspable point to each hand, torso frame, m    |
+    | 60-65 | hand_to_rail_B             | that point minus the grasp site, torso frame, m         |
+    | 66    | time_left                  | (T - t) / T                                             |
+
+    ## Rewards
+
+    A sum of the named terms of :mod:`eva_gym.rewards` (each in ``info["reward_<term>"]``):
+    ``progress`` (goal distance gained, ``progress_weight`` per m), ``distance`` (``-distance_weight``
+    times the goal distance, per step), ``contact_force`` and ``torso_velocity`` (Eq. 9 with the
+    scenario's sigma weights, per second), ``grasp`` (``grasp_weight`` per latch, minus as much per
+    release or slip; default 0, 2 for EvaReach), ``success`` (``success_weight`` once) and
+    ``failure`` (``-failure_weight`` once). Defaults: progress 10, distance 0 (0.2 for EvaReach),
+    contact_force 1, torso_velocity 1, success 10, failure 10. The goal distance is the task's:
+    for the handrail tasks the torso's position error plus 0.3 m per rad of orientation error; for
+    EvaReach the free hand's distance to its nearest rail (the nearer one when both start free)
+    plus 5 cm until it latches (``eva_gym.tasks.REACH_OPEN_GRIPPER_M``).
+
+    ## Episode end
+
+    - Terminated, success (``info["is_success"]``): handrail tasks: torso within 3 cm and
+      0.05 rad of the goal, slower than 0.05 m/s and 0.1 rad/s, at least one hand latched.
+      EvaReach: a hand that started free is latched.
+    - Terminated, failure (``info["failure"]``): ``"floated_away"``: no hand latched and no
+      graspable within an arm's reach of either shoulder; ``"surface_too_close"``: torso CoM
+      height above the surface below ``RobotInfo.safety_distance_m`` (Eq. 20); ``"diverged"``:
+      MuJoCo flagged a bad state or the state is non-finite or huge (the observation stays
+      finite; no exception).
+    - Truncated when the simulated time reaches the scenario's T (the env truncates itself, so a
+      ``scenario=`` with another T or another ``frame_skip`` is honoured; ``max_episode_steps`` is
+      ``ceil(T / dt)``).
+
+    The grasp latch's ``update`` (wrench readout and slip) runs once per env step: a slip is
+    decided at the control rate, over-limit time accumulating ``dt`` per step, so a grip over its
+    rating slips on the first step whose accumulated time exceeds ``RobotInfo.grip_slip_time_s``
+    (with 20 ms and the default 50 Hz: the second over-limit step; the slip time must stay at
+    least one env step for this to mean what robot.xml says).
+
+    ## Info
+
+    ``is_success``, ``failure`` (None or one of the failures), ``grasp_events`` (this step's
+    :class:`eva_gym.latch.GraspEvent` s as dicts with keys hand, kind, time, graspable, point_W,
+    reason; a refused grasp is reported on the step its command turns > 0), ``latched`` (per
+    hand ``{"held", "graspable", "point_W", "s"}``: rail index, -1 for the surface or
+    ``NOT_HELD`` = -2; the rail point at the grasp, m; arc length along the rail, m; the same keys
+    and types when free, so vector envs can stack them),
+    ``wrench_W`` (per hand [f; tau] from the rail on the hand, world frame, N and N m),
+    ``torso_position_W``, ``torso_rpy``, ``goal_distance``, and ``reward_<term>`` per term.
+
+    ## Arguments
+
+    | argument | default | meaning |
+    |---|---|---|
+    | ``scenario`` | per id | built-in name, YAML path or :class:`Scenario` |
+    | ``task`` | ``"pose"`` | ``"pose"`` or ``"reach"`` |
+    | ``control_mode`` | ``"hand_target"`` | or ``"joint_torque"`` |
+    | ``frame_skip`` | 20 | physics steps (1 ms) per env step |
+    | ``tracker`` | ``JointServoTracker()`` | a :class:`HandTracker` (hand_target mode only) |
+    | ``progress_weight`` ... ``failure_weight`` | see :class:`RewardWeights` | reward weights |
+    | ``reset_noise_scale`` | 0 (0.15 for reach) | uniform +/- noise on the free arms' joints, rad (0 to 0.5); redrawn until free hands start > 2 capture distances from a rail |
+    | ``goal_noise_m`` | 0 | uniform +/- noise on the goal's x and y, m (range 0 to 0.3) |
+    | ``goal_yaw_noise_rad`` | 0 | uniform +/- noise on the goal's yaw, rad (range 0 to 0.5) |
+    | ``render_mode`` | None | ``"human"``, ``"rgb_array"`` (camera ``track``), ``"depth_array"`` (``head_depth``, depth in m) |
+    | ``width``, ``height`` | 480, 360 | image size, px |
+    | ``camera_name`` | ``"track"`` | rgb camera; ``None`` uses ``default_camera_config`` |
+    | ``default_camera_config`` | :data:`DEFAULT_CAMERA_CONFIG` | free camera settings |
+
+    ## Version history
+
+    - v0: first release.
+    """
+
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
+
+    def __init__(
+        self,
+        scenario: "str | Scenario | None" = None,
+        *,
+        task: str = "pose",
+        control_mode: str = "hand_target",
+        frame_skip: int = 20,
+        tracker: HandTracker | None = None,
+        progress_weight: float | None = None,
+        distance_weight: float | None = None,
+        contact_force_weight: float | None = None,
+        torso_velocity_weight: float | None = None,
+        grasp_weight: float | None = None,
+        success_weight: float | None = None,
+        failure_weight: float | None = None,
+        reset_noise_scale: float | None = None,
+        goal_noise_m: float = 0.0,
+        goal_yaw_noise_rad: float = 0.0,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+        camera_name: str | None = "track",
+        default_camera_config: dict | None = None,
+        **unknown: Any,
+    ):
+        if unknown:
+            allowed = sorted(k for k in EvaHandrailEnv.__init__.__code__.co_varnames[1:
+                             EvaHandrailEnv.__init__.__code__.co_argcount + EvaHandrailEnv.__init__.__code__.co_kwonlyargcount])
+            raise TypeError(f"EvaHandrailEnv: unknown argument(s) {sorted(unknown)}; allowed: {', '.join(allowed)}")
+        if task not in TASKS:
+            raise ValueError(f"task: expected one of {list(TASKS)}, got {task!r}")
+        if control_mode not in CONTROL_MODES:
+            raise ValueError(f"control_mode: expected one of {list(CONTROL_MODES)}, got {control_mode!r}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode: expected None or one of {list(RENDER_MODES)}, got {render_mode!r}")
+        if isinstance(frame_skip, bool) or not isinstance(frame_skip, (int, np.integer)) or frame_skip < 1:
+            raise ValueError(f"frame_skip: expected an integer >= 1, got {frame_skip!r}")
+        for name, v, hi in (("goal_noise_m", goal_noise_m, 0.3), ("goal_yaw_noise_rad", goal_yaw_noise_rad, 0.5),
+                            ("reset_noise_scale", 0.0 if reset_noise_scale is None else reset_noise_scale, 0.5)):
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not 0 <= v <= hi:
+                raise ValueError(f"{name}: expected a number in [0, {hi}], got {v!r}")
+        if tracker is not None:
+            if control_mode != "hand_target":
+                raise ValueError("tracker: only used with control_mode='hand_target'")
+            if not isinstance(tracker, HandTracker):
+                raise TypeError("tracker: expected an object with per_physics_step, reset(model, data, robot) and "
+                                "__call__(model, data, p_target_B, latched) (eva_gym.trackers.HandTracker)")
+
+        self.task = TASKS[task]()
+        self.scenario: Scenario = load_scenario(self.task.default_scenario if scenario is None else scenario)
+        if task == "pose" and not self.scenario.graspables:
+            raise ScenarioError(f"{self.scenario.name}: nothing graspable (no handrails, surface not graspable)")
+        self.scene = build_scene(self.scenario)
+        self.robot = self.scene.robot
+        self.model = new_model(self.scene)  # private: the latch writes eq_data, the tracker gains
+        self.data = mujoco.MjData(self.model)
+        self.control_mode = control_mode
+        self.frame_skip = int(frame_skip)
+        self.dt = self.frame_skip * float(self.model.opt.timestep)
+        self.max_episode_steps = int(math.ceil(self.scenario.duration / self.dt - 1e-9))
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+
+        # reach: a whole episode of distance cost (<= ~0.03 per step) stays below the failure
+        # penalty, or ending the episode on the surface pays better than trying
+        defaults = {"distance": 0.2, "grasp": 2.0} if task == "reach" else {}
+        given = {"progress": progress_weight, "distance": distance_weight, "contact_force": contact_force_weight,
+                 "torso_velocity": torso_velocity_weight, "grasp": grasp_weight, "success": success_weight,
+                 "failure": failure_weight}
+        self.reward_weights = RewardWeights(**{**defaults, **{k: v for k, v in given.items() if v is not None}})
+        self.reset_noise_scale = float((0.15 if task == "reach" else 0.0) if reset_noise_scale is None else reset_noise_scale)
+        self.goal_noise_m = float(goal_noise_m)
+        self.goal_yaw_noise_rad = float(goal_yaw_noise_rad)
+
+        m, r = self.model, self.robot
+        self._torso = m.body(TORSO_BODY).id
+        self._site = [m.site(grasp_site(h)).id for h in HANDS]
+        self._arm_act = np.concatenate([r.actuator_ids[h] for h in HANDS])
+        self._arm_q = np.concatenate([r.qpos_adr[h] for h in HANDS])
+        self._arm_v = np.concatenate([r.dof_adr[h] for h in HANDS])
+        self._dadr = [r.dof_adr[h] for h in HANDS]
+        self._torque_scale = np.concatenate([r.torque_limit_Nm[h] for h in HANDS])
+        self._torque_lo = m.actuator_ctrlrange[self._arm_act, 0].copy()
+        self._torque_hi = m.actuator_ctrlrange[self._arm_act, 1].copy()
+        self._p_bar = np.stack([r.p_bar_B[h] for h in HANDS])
+        self._eps = np.asarray(r.workspace_half_extent_m, dtype=float)
+        self._jac = np.zeros((3, m.nv))
+        self._sigma_force = np.asarray(self.scenario.weights.force, dtype=float)
+        self._sigma_velocity = np.asarray(self.scenario.weights.torso_velocity, dtype=float)
+        self._shoulder_body = [m.body(f"{h}_link1").id for h in HANDS]
+        self._reach_m = self._arm_reach_m()
+        self._setup_graspables()
+
+        self.tracker: HandTracker | None = None
+        if control_mode == "hand_target":
+            self.tracker = JointServoTracker() if tracker is None else tracker
+            if not self.tracker.per_physics_step and hasattr(self.tracker, "configure_model"):
+                self.tracker.configure_model(m, r)
+            self.action_space = spaces.Box(-1.0, 1.0, (8,), np.float32)
+        else:
+            self.action_space = spaces.Box(-1.0, 1.0, (16,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float64)
+        self.observation_structure = {}
+        i = 0
+        for k, n in OBSERVATION_STRUCTURE.items():
+            self.observation_structure[k] = slice(i, i + n)
+            i += n
+
+        self.latch = GraspLatch(m, self.data, self.scenario, r)
+        self._goal_pos0 = r.torso_position_W(self.scenario.goal, self.scenario.surface)
+        self._goal_rpy0 = np.asarray(self.scenario.goal.rpy, dtype=float)
+        self._goal_pos = self._goal_pos0.copy()
+        self._goal_quat = rpy_to_quat_wxyz(self._goal_rpy0)
+        self._obs = np.zeros(OBS_DIM)
+        self._p_target = self._p_bar.copy()
+        self._prev_cmd = np.zeros(2, dtype=bool)
+        self.latched = np.zeros(2, dtype=bool)
+        self.rail_dist_m = np.zeros(2)
+
+        self.render_mode = render_mode
+        self.width, self.height = int(width), int(height)
+        self.camera_name = camera_name
+        self.default_camera_config = dict(DEFAULT_CAMERA_CONFIG if default_camera_config is None else default_camera_config)
+        self._renderers: dict[str, Any] = {}
+
+    # ------------------------------------------------------------------ geometry set-up
+    def _arm_reach_m(self) -> float:
+        """Shoulder-to-grasp-site distance with the arm straight (all joints 0), m: the arm's reach."""
+        d = mujoco.MjData(self.model)
+        mujoco.mj_kinematics(self.model, d)
+        return float(np.linalg.norm(d.site_xpos[self._site[0]] - d.xpos[self._shoulder_body[0]]))
+
+    def _setup_graspables(self) -> None:
+        sc = self.scenario
+        self._rails = []  # (a, b - a, 1 / |b - a|^2) per rail axis, world, as floats
+        for rail in sc.handrails:
+            a, b = rail.axis_W(sc.surface)
+            ab = b - a
+            self._rails.append((*a.tolist(), *ab.tolist(), 1.0 / float(ab @ ab)))
+        surf = sc.surface
+        n = surf.normal_at()
+        self._surf_n_t = tuple(n.tolist())
+        self._surf_base_t = tuple((np.array([0.0, 0.0, surf.height]) + surf.standoff * n).tolist())
+        self._surf_graspable = surf.graspable
+
+    def nearest_points_W(self, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest graspable point (n, 3) and distance (n,) for each row of ``p_W``, world, m.
+
+        The same geometry as :func:`eva_gym.latch.nearest_graspable` (a test checks they agree),
+        in plain float arithmetic: for a few hands and rails that is ~5x faster than numpy, and
+        the per-step budget is tens of microseconds.
+        """
+        out_q, out_d = [], []
+        for px, py, pz in p_W.tolist():
+            best_d2, best = math.inf, (0.0, 0.0, 0.0)
+            for ax, ay, az, bx, by, bz, inv in self._rails:
+                t = ((px - ax) * bx + (py - ay) * by + (pz - az) * bz) * inv
+                t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+                qx, qy, qz = ax + t * bx, ay + t * by, az + t * bz
+                d2 = (px - qx) ** 2 + (py - qy) ** 2 + (pz - qz) ** 2
+                if d2 < best_d2:
+                    best_d2, best = d2, (qx, qy, qz)
+            dist = math.sqrt(best_d2)
+            if self._surf_graspable:
+                nx, ny, nz = self._surf_n_t
+                h = (px - self._surf_base_t[0]) * nx + (py - self._surf_base_t[1]) * ny + (pz - self._surf_base_t[2]) * nz
+                if abs(h) < dist:
+                    dist, best = abs(h), (px - h * nx, py - h * ny, pz - h * nz)
+            out_q.append(best)
+            out_d.append(dist)
+        return np.array(out_q).reshape(-1, 3), np.array(out_d)
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        m, d, r, rng = self.model, self.data, self.robot, self.np_random
+        mujoco.mj_resetDataKeyframe(m, d, self.scene.start_key)
+        self.latch.reset()
+        free = [i for i, h in enumerate(HANDS) if h not in self.scenario.start.grasping]
+        if self.reset_noise_scale > 0 and free:
+            q0 = d.qpos.copy()
+            for _ in range(100):
+                d.qpos[:] = q0
+                for i in free:
+                    hand = HANDS[i]
+                    adr = r.qpos_adr[hand]
+                    d.qpos[adr] += rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, adr.size)
+                    d.qpos[adr] = np.clip(d.qpos[adr], r.joint_range_rad[hand][:, 0], r.joint_range_rad[hand][:, 1])
+                mujoco.mj_kinematics(m, d)
+                # a free hand starts at least two capture distances from any graspable: no free latch
+                _, dist = self.nearest_points_W(d.site_xpos[[self._site[i] for i in free]])
+                if dist.min() > 2.0 * r.capture_distance_m:
+                    break
+        self._goal_pos = self._goal_pos0.copy()
+        rpy = self._goal_rpy0.copy()
+        if self.goal_noise_m > 0:
+            self._goal_pos[:2] += rng.uniform(-self.goal_noise_m, self.goal_noise_m, 2)
+            self._goal_pos[2] = r.torso_position_W(Pose(tuple(self._goal_pos[:2])), self.scenario.surface)[2]
+        if self.goal_yaw_noise_rad > 0:
+            rpy[2] += rng.uniform(-self.goal_yaw_noise_rad, self.goal_yaw_noise_rad)
+        self._goal_quat = rpy_to_quat_wxyz(rpy)
+        mujoco.mj_forward(m, d)
+        for hand in self.scenario.start.grasping:
+            ev = self.latch.grasp(hand)
+            if ev.kind != "grasp":  # build_scene checked the start; this would be a latch bug
+                raise RuntimeError(f"start grasp of {hand} refused: {ev.reason}")
+        if self.tracker is not None:
+            self.tracker.reset(m, d, r)
+        d.ctrl[self._arm_act] = d.qpos[self._arm_q] if self._servo else 0.0
+        self._p_target = self._p_bar.copy()
+        self._prev_cmd = np.array([h in self.scenario.start.grasping for h in HANDS])
+        self._warn0 = self._bad_state_warnings()
+        self._diverged = False
+        self._observe()
+        self.task.reset(self)
+        self._goal_distance = self.task.distance(self)
+        if self.render_mode == "human":
+            self.render()
+        return self._obs.copy(), self._info([], None, False, None)
+
+    @property
+    def _servo(self) -> bool:
+        return self.tracker is not None and not self.tracker.per_physics_step
+
+    def _check_action(self, action) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64)
+        n = self.action_space.shape[0]
+        if a.shape != (n,):
+            raise ValueError(f"action: expected shape ({n},) for control_mode={self.control_mode!r}, got {a.shape}")
+        if not np.isfinite(a).all():
+            bad = np.flatnonzero(~np.isfinite(a)).tolist()
+            raise ValueError(f"action: non-finite value at index {bad} ({a[bad].tolist()}); every entry must be finite")
+        return np.minimum(np.maximum(a, -1.0), 1.0)  # documented: outside [-1, 1] is clipped
+
+    def step(self, action):
+        a = self._check_action(action)
+        m, d = self.model, self.data
+        if self.control_mode == "hand_target":
+            self._p_target = self._p_bar + self._eps * a[[0, 1, 2, 4, 5, 6]].reshape(2, 3)
+            cmd = (a[3] > 0.0, a[7] > 0.0)
+        else:
+            cmd = (a[14] > 0.0, a[15] > 0.0)
+        events = self._apply_grasp_commands(cmd)
+
+        if self.control_mode == "joint_torque":
+            d.ctrl[self._arm_act] = a[:14] * self._torque_scale
+            mujoco.mj_step(m, d, nstep=self.frame_skip)
+        elif not self.tracker.per_physics_step:
+            d.ctrl[self._arm_act] = self.tracker(m, d, self._p_target, self.latched)
+            mujoco.mj_step(m, d, nstep=self.frame_skip)
+        else:
+            for _ in range(self.frame_skip):
+                tau = self.tracker(m, d, self._p_target, self.latched)
+                d.ctrl[self._arm_act] = np.minimum(np.maximum(tau, self._torque_lo), self._torque_hi)
+                mujoco.mj_step(m, d)
+
+        self._diverged = self._check_diverged()
+        if not self._diverged:
+            events += self.latch.update(self.dt)
+        self._observe()
+
+        dist_prev = self._goal_distance
+        self._goal_distance = self.task.distance(self)
+        failure = self._failure()
+        success = failure is None and self.task.is_success(self)
+        wrench = self.latch.wrench_W
+        f_contact = np.stack([wrench["left"][:3], wrench["right"][:3]])
+        terms = reward_terms(self.reward_weights, distance_prev=dist_prev, distance=self._goal_distance,
+                             f_contact_W=f_contact, sigma_force=self._sigma_force, f_grip_N=self.robot.grip_force_limit_N,
+                             v_torso_W=d.qvel[0:3], sigma_velocity=self._sigma_velocity, dt_s=self.dt,
+                             grasp_balance=sum(_GRASP_BALANCE.get(e.kind, 0) for e in events),
+                             success=success, failed=failure is not None)
+        if self._diverged:  # the step's distance change is meaningless after a blow-up
+            terms["progress"] = 0.0
+        reward = float(sum(terms.values()))
+        terminated = success or failure is not None
+        truncated = (not terminated) and d.time >= self.scenario.duration - 1e-9
+        if self.render_mode == "human":
+            self.render()
+        return self._obs.copy(), reward, terminated, truncated, self._info(events, failure, success, terms)
+
+    # ------------------------------------------------------------------ pieces of a step
+    def _apply_grasp_commands(self, cmd) -> list[GraspEvent]:
+        events: list[GraspEvent] = []
+        latch = self.latch
+        cap = self.robot.capture_distance_m
+        for i, hand in enumerate(HANDS):
+            if cmd[i]:
+                if latch.holds[hand] is None:
+                    rising = not self._prev_cmd[i]
+                    # Out of capture range the latch would refuse: skip its Python work except on
+                    # the rising edge, where the refusal (and its reason) is reported.
+                    if rising or self.rail_dist_m[i] <= cap + 0.01:
+                        ev = latch.grasp(hand)
+                        if ev.kind == "grasp" or rising:
+                            events.append(ev)
+            elif latch.holds[hand] is not None:
+                events.append(latch.release(hand))
+            self._prev_cmd[i] = cmd[i]
+        self.latched[0] = latch.holds["left"] is not None
+        self.latched[1] = latch.holds["right"] is not None
+        return events
+
+    def _bad_state_warnings(self) -> int:
+        """How often MuJoCo flagged a bad qpos, qvel or qacc (and reset the data) so far."""
+        n = self.data.warning.number
+        return int(n[_BADQPOS] + n[_BADQVEL] + n[_BADQACC])
+
+    def _check_diverged(self) -> bool:
+        """A blow-up: MuJoCo's own check fired (it resets mjData) or the state is huge / NaN."""
+        if self._bad_state_warnings() != self._warn0:
+            return True
+        d = self.data
+        s = np.abs(d.qvel).max() + np.abs(d.qpos[0:3]).max()
+        return not (s < _DIVERGED_STATE)  # also catches NaN
+
+    def _observe(self) -> None:
+        m, d, o = self.model, self.data, self._obs
+        if self._diverged:
+            np.nan_to_num(d.qpos, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
+            np.nan_to_num(d.qvel, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
+            np.clip(d.qvel, -_DIVERGED_STATE, _DIVERGED_STATE, out=d.qvel)
+            np.clip(d.qpos[0:3], -_DIVERGED_STATE, _DIVERGED_STATE, out=d.qpos[0:3])
+            mujoco.mj_forward(m, d)
+        R = d.xmat[self._torso].reshape(3, 3)
+        p = d.xpos[self._torso]
+        self.latched[0] = self.latch.holds["left"] is not None
+        self.latched[1] = self.latch.holds["right"] is not None
+
+        dp = p - self._goal_pos
+        o[0:3] = dp
+        q = d.xquat[self._torso]
+        qe = np.empty(4)
+        mujoco.mju_negQuat(qe, self._goal_quat)
+        mujoco.mju_mulQuat(qe, qe, q)
+        mujoco.mju_quat2Vel(o[3:6], qe, 1.0)  # rotation vector of R_goal^T R
+        o[6:12] = d.qvel[0:6]
+        o[12:26] = d.qpos[self._arm_q]
+        qd = d.qvel[self._arm_v]
+        o[26:40] = qd
+        sites = d.site_xpos[self._site]
+        pb = (sites - p) @ R  # rows: R^T (p_site - p)
+        o[40:46] = pb.ravel()
+        for i in range(2):
+            mujoco.mj_jacSite(m, d, self._jac, None, self._site[i])
+            o[46 + 3 * i : 49 + 3 * i] = (self._jac[:, self._dadr[i]] @ qd[7 * i : 7 * i + 7]) @ R
+        o[52:54] = self.latched
+        q_W, dist = self.nearest_points_W(sites)
+        qb = (q_W - p) @ R
+        o[54:60] = qb.ravel()
+        o[60:66] = (qb - pb).ravel()
+        o[66] = max(0.0, 1.0 - d.time / self.scenario.duration)
+        if o[66] < 1e-9:  # float time: T reached
+            o[66] = 0.0
+        self.rail_dist_m = dist
+        self.p_torso_W = p
+        self.position_error_m = float(np.sqrt(dp @ dp))
+        self.angle_error_rad = float(np.sqrt(o[3:6] @ o[3:6]))
+        v = d.qvel[0:3]
+        w = d.qvel[3:6]
+        self.speed_mps = float(np.sqrt(v @ v))
+        self.angular_speed_radps = float(np.sqrt(w @ w))
+
+    def _failure(self) -> str | None:
+        if self._diverged:
+            return "diverged"
+        p = self.p_torso_W
+        h = p[2] - self.scenario.surface.height_at(p[0], p[1])
+        if h < self.robot.safety_distance_m:
+            return "surface_too_close"
+        if not self.latched.any():
+            shoulders = self.data.xpos[self._shoulder_body]
+            _, dist = self.nearest_points_W(shoulders)
+            if dist.min() > self._reach_m:
+                return "floated_away"
+        return None
+
+    def _info(self, events, failure, success, terms) -> dict:
+        holds = self.latch.holds
+        info = {
+            "is_success": bool(success),
+            "failure": failure,
+            "grasp_events": [_event_dict(e) for e in events],
+            "latched": {h: ({"held": False, "graspable": NOT_HELD, "point_W": np.zeros(3), "s": 0.0}
+                            if holds[h] is None else
+                            {"held": True, "graspable": holds[h].graspable, "point_W": holds[h].point_W.copy(),
+                             "s": holds[h].s})
+                        for h in HANDS},
+            "wrench_W": {h: self.latch.wrench_W[h].copy() for h in HANDS},
+            "torso_position_W": self.p_torso_W.copy(),
+            "torso_rpy": _rpy(self.data.xmat[self._torso]),
+            "goal_distance": self._goal_distance,
+        }
+        for k in REWARD_TERMS:
+            info[f"reward_{k}"] = 0.0 if terms is None else terms[k]
+        return info
+
+    # ------------------------------------------------------------------ rendering
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; pass render_mode= to make()")
+            return None
+        from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+        mode = self.render_mode
+        if mode == "depth_array":
+            # mujoco.Renderer gives metric depth (m along the optical axis) of the head range camera
+            r = self._renderers.get(mode)
+            if r is None:
+                r = self._renderers[mode] = mujoco.Renderer(self.model, self.height, self.width)
+                r.enable_depth_rendering()
+            r.update_scene(self.data, camera="head_depth")
+            return r.render().copy()
+        if mode not in self._renderers:
+            self._renderers[mode] = MujocoRenderer(self.model, self.data, self.default_camera_config, self.width,
+                                                   self.height, camera_name=self.camera_name)
+        return self._renderers[mode].render(mode)
+
+    def close(self):
+        for r in self._renderers.values():
+            r.close()
+        self._renderers = {}
+
+    @property
+    def goal_position_W(self) -> np.ndarray:
+        return self._goal_pos.copy()

@@ -1,0 +1,29 @@
+"""Gymnasium ids of eva_gym (registered on ``import eva_gym``).
+
+Released versions are never changed in place: a change of dynamics, spaces or reward is a new
+version. ``max_episode_steps`` is not registered: the env truncates itself at the scenario's T,
+so ``scenario=`` and ``frame_skip=`` passed to ``make`` keep the episode length right
+(``env.unwrapped.max_episode_steps`` = ceil(T / dt)).
+"""
+from __future__ import annotations
+
+import gymnasium as gym
+
+ENTRY_POINT = "eva_gym.env:EvaHandrailEnv"
+
+IDS = {
+    "EvaHandrail-v0": {"scenario": "along_rail", "task": "pose"},
+    "EvaMultiHandrail-v0": {"scenario": "multi_rail", "task": "pose"},
+    "EvaReach-v0": {"task": "reach"},
+}
+
+
+def register_all() -> None:
+    """Register every id once (idempotent: a second import does not warn)."""
+    for env_id, kwargs in IDS.items():
+        if env_id in gym.registry:
+            continue
+        gym.register(id=env_id, entry_point=ENTRY_POINT, kwargs=dict(kwargs))
+
+
+register_all()

@@ -1,0 +1,66 @@
+"""Reward: a sum of named terms, each reported in ``info`` as ``reward_<term>``.
+
+Per env step of ``dt_s`` seconds:
+
+==================  =========================================================================
+term                value
+==================  =========================================================================
+``progress``        ``progress_weight * (d_prev - d)``: goal distance gained this step (task's d)
+``distance``        ``-distance_weight * d``: dense pull towards the goal
+``contact_force``   ``-contact_force_weight * dt * sum_hands sum_k sigma_k (f_k / f_grip)^2``
+                    (Eq. 9's contact-force term; f the rail's force on the hand, world axes,
+                    normalised by the gripper's force rating so the term is O(1))
+``torso_velocity``  ``-torso_velocity_weight * dt * sum_k sigma_{3+k} v_k^2`` (Eq. 9, m/s)
+``grasp``           ``grasp_weight * (latches - releases - slips)`` this step (a grasp-release
+                    cycle nets zero; letting go of a held rail costs)
+``success``         ``success_weight`` on the step the task succeeds
+``failure``         ``-failure_weight`` on a failure (floated_away, surface_too_close, diverged)
+==================  =========================================================================
+
+The sigma weights are the scenario's ``weights.force`` and ``weights.torso_velocity``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+REWARD_TERMS = ("progress", "distance", "contact_force", "torso_velocity", "grasp", "success", "failure")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the named reward terms (the env's ``*_weight`` kwargs)."""
+
+    progress: float = 10.0
+    distance: float = 0.0
+    contact_force: float = 1.0
+    torso_velocity: float = 1.0
+    grasp: float = 0.0
+    success: float = 10.0
+    failure: float = 10.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v) or v < 0:
+                raise ValueError(f"{f.name}_weight: expected a finite number >= 0, got {v!r}")
+
+
+def reward_terms(w: RewardWeights, *, distance_prev: float, distance: float, f_contact_W: np.ndarray,
+                 sigma_force: np.ndarray, f_grip_N: float, v_torso_W: np.ndarray, sigma_velocity: np.ndarray,
+                 dt_s: float, grasp_balance: int, success: bool, failed: bool) -> dict[str, float]:
+    """The named terms for one env step (see the module table); ``f_contact_W`` is (2, 3), N.
+
+    ``grasp_balance`` is this step's latches minus releases and slips.
+    """
+    fn = f_contact_W / f_grip_N
+    return {
+        "progress": w.progress * (distance_prev - distance),
+        "distance": -w.distance * distance,
+        "contact_force": -w.contact_force * dt_s * float(np.sum(sigma_force * fn * fn)),
+        "torso_velocity": -w.torso_velocity * dt_s * float(sigma_velocity @ (v_torso_W * v_torso_W)),
+        "grasp": w.grasp * grasp_balance,
+        "success": w.success if success else 0.0,
+        "failure": -w.failure if failed else 0.0,
+    }

@@ -1,0 +1,515 @@
+"""EvaHandrail-v0 and siblings: spec conformance, determinism, bad input, reward, physics of crawling."""
+from __future__ import annotations
+
+import os
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import eva_gym  # noqa: F401  (registers the ids)
+from eva_gym.env import FAILURES, OBS_DIM, EvaHandrailEnv
+from eva_gym.latch import nearest_graspable
+from eva_gym.rewards import REWARD_TERMS
+from eva_gym.scenario import Pose, ScenarioError, load_scenario
+from eva_gym.trackers import CartesianImpedanceTracker, HandTracker, JointServoTracker
+
+IDS = ("EvaHandrail-v0", "EvaMultiHandrail-v0", "EvaReach-v0")
+MODES = ("hand_target", "joint_torque")
+
+
+def _hold_action(env, grasp=1.0):
+    """Zero targets (the nominal grasp points) or zero torques, both grasp commands = ``grasp``."""
+    n = env.action_space.shape[0]
+    a = np.zeros(n, np.float32)
+    a[[3, 7] if n == 8 else [14, 15]] = grasp
+    return a
+
+
+# ----------------------------------------------------------------------------- spec conformance
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("mode", MODES)
+def test_check_env_gymnasium_and_sb3(env_id, mode):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(env_id, control_mode=mode)
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped, warn=True)
+    assert env.unwrapped.observation_space.shape == (OBS_DIM,)
+    assert env.unwrapped.action_space.shape == ((8,) if mode == "hand_target" else (16,))
+    env.close()
+
+
+def test_make_with_module_prefix_and_defaults():
+    env = gym.make("eva_gym:EvaHandrail-v0")
+    u = env.unwrapped
+    assert u.scenario.name == "along_rail" and u.control_mode == "hand_target"
+    assert u.dt == pytest.approx(u.frame_skip * u.model.opt.timestep)
+    assert u.max_episode_steps == round(u.scenario.duration / u.dt)
+    assert gym.make("EvaMultiHandrail-v0").unwrapped.scenario.name == "multi_rail"
+    assert gym.make("EvaReach-v0").unwrapped.scenario.name == "reach"
+    # max_episode_steps follows the scenario's T and frame_skip
+    e2 = gym.make("EvaHandrail-v0", scenario="consistency", frame_skip=10).unwrapped
+    assert e2.max_episode_steps == round(load_scenario("consistency").duration / 0.010)
+
+
+def test_observation_structure_and_reset_values():
+    env = gym.make("EvaHandrail-v0").unwrapped
+    obs, info = env.reset(seed=0)
+    S = env.observation_structure
+    assert sum(s.stop - s.start for s in S.values()) == OBS_DIM == obs.size
+    r = env.robot
+    hand_B = obs[S["hand_positions_B"]].reshape(2, 3)
+    np.testing.assert_allclose(hand_B, np.stack([r.p_bar_B["left"], r.p_bar_B["right"]]), atol=1e-9)
+    np.testing.assert_array_equal(obs[S["latched"]], [1.0, 1.0])
+    assert obs[S["time_left"]][0] == 1.0
+    goal = r.torso_position_W(env.scenario.goal, env.scenario.surface)
+    np.testing.assert_allclose(obs[S["torso_position_error_W"]], info["torso_position_W"] - goal, atol=1e-12)
+    # goal yaw -0.25: the rotation error is +0.25 about z
+    np.testing.assert_allclose(obs[S["torso_rotation_error"]], [0, 0, 0.25], atol=1e-9)
+    # rails run through the nominal grasp points: nearest rail point == the hand, within the weld creep
+    np.testing.assert_allclose(obs[S["hand_to_rail_B"]], 0.0, atol=1e-6)
+    assert info["latched"]["left"]["graspable"] == 0 and info["latched"]["right"]["graspable"] == 1
+
+
+def test_nearest_points_match_latch_geometry():
+    rng = np.random.default_rng(0)
+    for name in ("multi_rail", "surface", "grasp_reach"):
+        env = EvaHandrailEnv(name) if name != "grasp_reach" else EvaHandrailEnv(name, task="reach")
+        pts = rng.uniform([-0.6, -0.6, -0.2], [1.9, 0.6, 1.0], size=(50, 3))
+        q, dist = env.nearest_points_W(pts)
+        for i, p in enumerate(pts):
+            hit = nearest_graspable(env.scenario, p)
+            np.testing.assert_allclose(q[i], hit.point_W, atol=1e-12)
+            assert dist[i] == pytest.approx(hit.distance, abs=1e-12)
+
+
+# ----------------------------------------------------------------------------- vectorization
+def test_make_vec_async_and_sb3_subproc():
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = gym.make_vec("EvaReach-v0", num_envs=2, vectorization_mode="async")
+    obs, _ = venv.reset(seed=[1, 2])
+    assert obs.shape == (2, OBS_DIM)
+    assert not np.array_equal(obs[0], obs[1])  # reach randomizes the free arm
+    for _ in range(3):
+        obs, rew, term, trunc, info = venv.step(venv.action_space.sample())
+    assert np.isfinite(obs).all() and rew.shape == (2,)
+    venv.close()
+
+    # "eva_gym:" imports the package (and registers the ids) in the fresh worker processes
+    sb = SubprocVecEnv([lambda: gym.make("eva_gym:EvaHandrail-v0") for _ in range(2)])
+    o = sb.reset()
+    o, r, d, infos = sb.step(np.zeros((2, 8), np.float32))
+    assert o.shape == (2, OBS_DIM) and np.isfinite(o).all() and len(infos) == 2
+    sb.close()
+
+
+# ----------------------------------------------------------------------------- determinism
+@pytest.mark.parametrize("env_id", IDS)
+def test_same_seed_same_actions_bitwise(env_id):
+    def rollout(seed):
+        env = gym.make(env_id, goal_noise_m=0.1, goal_yaw_noise_rad=0.2)
+        obs, _ = env.reset(seed=seed)
+        env.action_space.seed(123)
+        out = [obs]
+        for _ in range(25):
+            obs, *_ = env.step(env.action_space.sample())
+            out.append(obs)
+        return np.stack(out)
+
+    a, b, c = rollout(7), rollout(7), rollout(8)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a[0], c[0])  # goal noise (and reach's arm noise) differ with the seed
+
+
+def test_paper_tasks_not_randomized_by_default():
+    env = gym.make("EvaHandrail-v0")
+    o1, _ = env.reset(seed=1)
+    o2, _ = env.reset(seed=2)
+    assert np.array_equal(o1, o2)
+
+
+# ----------------------------------------------------------------------------- bad input
+def test_bad_actions():
+    env = gym.make("EvaHandrail-v0")
+    env.reset(seed=0)
+    a = np.zeros(8)
+    a[5] = np.nan
+    with pytest.raises(ValueError, match=r"index \[5\]"):
+        env.step(a)
+    a[5] = np.inf
+    with pytest.raises(ValueError, match=r"index \[5\]"):
+        env.step(a)
+    with pytest.raises(ValueError, match=r"shape \(8,\)"):
+        env.step(np.zeros(7))
+    with pytest.raises(ValueError, match=r"shape \(8,\)"):
+        env.step(np.zeros((2, 8)))
+
+
+def test_out_of_range_actions_are_clipped():
+    def run(scale):
+        env = gym.make("EvaReach-v0")
+        env.reset(seed=3)
+        a = np.array([0.4, -0.7, 0.9, 1.0, 0.8, -1.0, 0.3, -1.0]) * scale
+        return np.stack([env.step(a)[0] for _ in range(5)])
+
+    clipped = np.clip(np.array([0.4, -0.7, 0.9, 1.0, 0.8, -1.0, 0.3, -1.0]) * 3.0, -1, 1)
+    env = gym.make("EvaReach-v0")
+    env.reset(seed=3)
+    ref = np.stack([env.step(clipped)[0] for _ in range(5)])
+    assert np.array_equal(run(3.0), ref)
+
+
+def test_bad_arguments_name_allowed_values():
+    with pytest.raises(ScenarioError, match="built-ins: along_rail"):
+        gym.make("EvaHandrail-v0", scenario="no_such_task")
+    with pytest.raises(TypeError, match="allowed: .*control_mode"):
+        gym.make("EvaHandrail-v0", contol_mode="hand_target")
+    with pytest.raises(ValueError, match=r"control_mode: expected one of \['hand_target', 'joint_torque'\]"):
+        gym.make("EvaHandrail-v0", control_mode="velocity")
+    with pytest.raises(ValueError, match="progress_weight"):
+        gym.make("EvaHandrail-v0", progress_weight=-1.0)
+    with pytest.raises(ValueError, match="frame_skip"):
+        gym.make("EvaHandrail-v0", frame_skip=0)
+    with pytest.raises(ValueError, match="goal_noise_m"):
+        gym.make("EvaHandrail-v0", goal_noise_m=2.0)
+    with pytest.raises(ValueError, match="render_mode"):
+        gym.make("EvaHandrail-v0", render_mode="video")
+    with pytest.raises(ValueError, match="task"):
+        gym.make("EvaHandrail-v0", task="fly")
+    with pytest.raises(TypeError, match="HandTracker"):
+        gym.make("EvaHandrail-v0", tracker=object())
+
+
+# ----------------------------------------------------------------------------- reward
+@pytest.mark.parametrize("env_id", IDS)
+def test_reward_terms_add_up(env_id):
+    env = gym.make(env_id, distance_weight=0.5, grasp_weight=0.5)
+    env.reset(seed=4)
+    env.action_space.seed(4)
+    seen = {k: False for k in REWARD_TERMS}
+    for t in range(120):
+        a = env.action_space.sample() if t % 2 else _hold_action(env.unwrapped) * 0.2
+        obs, r, term, trunc, info = env.step(a)
+        parts = [info[f"reward_{k}"] for k in REWARD_TERMS]
+        assert r == pytest.approx(sum(parts), abs=1e-12)
+        for k, v in zip(REWARD_TERMS, parts):
+            seen[k] |= v != 0.0
+        if term or trunc:
+            break
+    assert seen["progress"] and seen["distance"] and seen["torso_velocity"]
+
+
+def test_reward_term_values():
+    env = gym.make("EvaHandrail-v0", progress_weight=2.0, torso_velocity_weight=3.0, contact_force_weight=4.0)
+    u = env.unwrapped
+    env.reset(seed=0)
+    d0 = u._goal_distance
+    obs, r, *_, info = env.step(_hold_action(u))
+    assert info["reward_progress"] == pytest.approx(2.0 * (d0 - info["goal_distance"]), abs=1e-12)
+    v = u.data.qvel[0:3]
+    sig = np.asarray(u.scenario.weights.torso_velocity)
+    assert info["reward_torso_velocity"] == pytest.approx(-3.0 * u.dt * float(sig @ (v * v)), abs=1e-15)
+    f = np.stack([info["wrench_W"][h][:3] for h in ("left", "right")]) / u.robot.grip_force_limit_N
+    sf = np.asarray(u.scenario.weights.force)
+    assert info["reward_contact_force"] == pytest.approx(-4.0 * u.dt * float(np.sum(sf * f * f)), abs=1e-15)
+
+
+# ----------------------------------------------------------------------------- termination
+def test_success_at_goal():
+    sc = load_scenario("along_rail")
+    at_goal = sc.replace(goal=Pose(sc.start.position, sc.start.rpy))
+    env = gym.make("EvaHandrail-v0", scenario=at_goal, success_weight=7.0)
+    env.reset(seed=0)
+    obs, r, term, trunc, info = env.step(_hold_action(env.unwrapped))
+    assert term and info["is_success"] and info["failure"] is None
+    assert info["reward_success"] == 7.0
+
+
+def test_no_success_without_a_grasp():
+    sc = load_scenario("along_rail")
+    at_goal = sc.replace(goal=Pose(sc.start.position, sc.start.rpy))
+    env = gym.make("EvaHandrail-v0", scenario=at_goal)
+    env.reset(seed=0)
+    obs, r, term, trunc, info = env.step(_hold_action(env.unwrapped, grasp=-1.0))  # releases both
+    assert [e["kind"] for e in info["grasp_events"]] == ["release", "release"]
+    assert not info["is_success"]
+
+
+def test_failures_are_classified():
+    env = gym.make("EvaHandrail-v0")
+    u = env.unwrapped
+    # diverged: a blown-up state ends the episode with finite observations, no exception
+    env.reset(seed=0)
+    u.data.qvel[:] = 1e12
+    obs, r, term, trunc, info = env.step(_hold_action(u))
+    assert term and info["failure"] == "diverged" and np.isfinite(obs).all() and np.isfinite(r)
+    obs, r, term, trunc, info = env.step(_hold_action(u))  # stepping on does not raise
+    assert np.isfinite(obs).all()
+
+    # surface_too_close: torso pushed below the safety distance
+    env.reset(seed=0)
+    u.latch.reset()
+    u.data.qpos[2] = u.robot.safety_distance_m - 0.05
+    mujoco.mj_forward(u.model, u.data)
+    obs, r, term, trunc, info = env.step(_hold_action(u, grasp=-1.0))
+    assert term and info["failure"] == "surface_too_close"
+    assert info["reward_failure"] == -u.reward_weights.failure
+
+    # floated_away: no hand latched, torso far above every rail
+    env.reset(seed=0)
+    u.latch.reset()
+    u.data.qpos[2] = 3.0
+    mujoco.mj_forward(u.model, u.data)
+    obs, r, term, trunc, info = env.step(_hold_action(u, grasp=-1.0))
+    assert term and info["failure"] == "floated_away"
+
+
+def test_truncated_at_T():
+    env = gym.make("EvaReach-v0")
+    u = env.unwrapped
+    env.reset(seed=0)
+    a = _hold_action(u, grasp=-1.0)
+    a[3] = 1.0  # the left hand holds, the right stays open: never succeeds
+    for t in range(u.max_episode_steps):
+        obs, r, term, trunc, info = env.step(a)
+        assert not term
+        if trunc:
+            break
+    assert trunc and t == u.max_episode_steps - 1
+    assert u.data.time == pytest.approx(u.scenario.duration)
+    assert obs[u.observation_structure["time_left"]][0] == 0.0
+
+
+# ----------------------------------------------------------------------------- physics
+def scripted_crawl(env, n_ramp=25, n_pull=50):
+    """One crawl cycle: move each hand in turn 0.15 m forward and re-grasp, then pull both back.
+
+    The torso height is held by lowering both hand targets when the torso sinks (a P-term on the
+    observation's z error). Returns the last info.
+    """
+    S = env.unwrapped.observation_structure
+    state = {"obs": env.reset(seed=0)[0], "info": None}
+
+    def run(lx, rx, lg, rg, n):
+        for _ in range(n):
+            az = float(np.clip(15.0 * state["obs"][S["torso_position_error_W"]][2], -1, 1))
+            obs, _, term, trunc, info = env.step(np.array([lx, 0, az, lg, rx, 0, az, rg], np.float32))
+            state["obs"], state["info"] = obs, info
+            assert not term, info["failure"]
+
+    for k in range(n_ramp):
+        run(0.0, (k + 1) / n_ramp, 1, -1, 1)
+    run(0.0, 1.0, 1, -1, 10)
+    run(0.0, 1.0, 1, 1, 10)
+    for k in range(n_ramp):
+        run((k + 1) / n_ramp, 1.0, -1, 1, 1)
+    run(1.0, 1.0, -1, 1, 10)
+    run(1.0, 1.0, 1, 1, 10)
+    for k in range(n_pull):
+        x = 1.0 - 2.0 * (k + 1) / n_pull
+        run(x, x, 1, 1, 1)
+    run(-1.0, -1.0, 1, 1, 10)
+    return state["info"]
+
+
+def test_scripted_crawl_moves_torso_forward():
+    env = gym.make("EvaHandrail-v0")
+    x0 = env.unwrapped.robot.torso_position_W(env.unwrapped.scenario.start, env.unwrapped.scenario.surface)[0]
+    info = scripted_crawl(env)
+    assert info["torso_position_W"][0] - x0 > 0.2  # the pull's 0.3 m stroke, less the servos' lag
+    assert info["latched"]["left"]["held"] and info["latched"]["right"]["held"]
+    assert info["latched"]["right"]["s"] > 0.4 + 0.3  # re-grasped ahead of the start point (rail from x=-0.4)
+    assert abs(info["torso_rpy"][1]) < 0.1  # the tilt task keeps the torso level
+
+
+def test_scripted_reach_latches():
+    env = gym.make("EvaReach-v0")
+    u = env.unwrapped
+    S = u.observation_structure
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(60):
+            hp = obs[S["hand_positions_B"]].reshape(2, 3)[1]
+            h2r = obs[S["hand_to_rail_B"]].reshape(2, 3)[1]
+            a = np.zeros(8, np.float32)
+            a[3] = 1.0
+            a[4:7] = np.clip((hp + h2r - u._p_bar[1]) / u._eps, -1, 1)
+            a[7] = 1.0 if np.linalg.norm(h2r) < 0.02 else -1.0
+            obs, r, term, trunc, info = env.step(a)
+            if term:
+                break
+        assert info["is_success"] and info["reward_success"] > 0
+        assert any(e["kind"] == "grasp" and e["hand"] == "right" for e in info["grasp_events"])
+
+
+def test_default_tracker_reaches_targets():
+    env = gym.make("EvaReach-v0", reset_noise_scale=0.0)
+    u = env.unwrapped
+    env.reset(seed=0)
+    a = np.array([0, 0, 0, 1, 0.5, 0.5, -0.5, -1], np.float32)
+    for _ in range(40):
+        obs, *_ = env.step(a)
+    target = u._p_bar[1] + u._eps * a[4:7]
+    hand = obs[u.observation_structure["hand_positions_B"]].reshape(2, 3)[1]
+    assert np.linalg.norm(hand - target) < 0.01
+
+
+def test_per_physics_step_tracker_protocol():
+    tracker = CartesianImpedanceTracker()
+    assert isinstance(tracker, HandTracker) and isinstance(JointServoTracker(), HandTracker)
+    env = gym.make("EvaReach-v0", tracker=tracker, reset_noise_scale=0.0)
+    u = env.unwrapped
+    env.reset(seed=0)
+    a = np.array([0, 0, 0, 1, 0.0, 0.8, 0.0, -1], np.float32)
+    S = u.observation_structure
+    y0 = env.step(a)[0][S["hand_positions_B"]][4]
+    for _ in range(30):
+        obs, *_ = env.step(a)
+    y = obs[S["hand_positions_B"]][4]
+    target_y = u._p_bar[1][1] + u._eps[1] * 0.8
+    assert abs(y - target_y) < 0.5 * abs(y0 - target_y) + 0.01  # moved most of the way
+    assert np.isfinite(obs).all()
+
+
+def test_joint_torque_mode_drives_joints():
+    env = gym.make("EvaReach-v0", control_mode="joint_torque", frame_skip=1, reset_noise_scale=0.0)
+    u = env.unwrapped
+    env.reset(seed=0)
+    a = _hold_action(u)
+    a[15] = -1.0
+    a[7 + 3] = 0.5  # right elbow +43.5 N m
+    for _ in range(20):
+        obs, *_ = env.step(a)
+    S = u.observation_structure
+    assert obs[S["joint_velocities"]][10] > 0.1
+    assert u.data.actuator_force[u.robot.actuator_ids["right"][3]] == pytest.approx(0.5 * 87.0)
+    assert u.dt == pytest.approx(0.001)
+
+
+# ----------------------------------------------------------------------------- rendering
+@pytest.mark.parametrize("mode", ["rgb_array", "depth_array"])
+def test_render_headless(mode):
+    env = gym.make("EvaHandrail-v0", render_mode=mode, width=96, height=64)
+    env.reset(seed=0)
+    img = env.render()
+    if mode == "rgb_array":
+        assert img.shape == (64, 96, 3) and img.dtype == np.uint8 and img.std() > 1.0
+    else:
+        assert img.shape == (64, 96)
+        # the head camera looks down at the hands and the surface ~0.5-3 m away
+        assert 0.05 < float(np.median(img)) < 5.0
+    env.close()
+
+
+# ----------------------------------------------------------------------------- fuzz and memory
+def _fuzz(env_id, episodes, max_steps, seed):
+    rng = np.random.default_rng(seed)
+    env = gym.make(env_id)
+    counts = {f: 0 for f in (*FAILURES, "success", "truncated", "running")}
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=int(rng.integers(2**31)))
+        env.action_space.seed(int(rng.integers(2**31)))
+        assert np.isfinite(obs).all()
+        for _ in range(max_steps):
+            obs, r, term, trunc, info = env.step(env.action_space.sample())
+            assert np.isfinite(obs).all() and np.isfinite(r)
+            assert info["failure"] in (None, *FAILURES)
+            assert not (info["is_success"] and info["failure"])
+            if term:
+                assert info["is_success"] or info["failure"] in FAILURES
+                counts["success" if info["is_success"] else info["failure"]] += 1
+                break
+            if trunc:
+                counts["truncated"] += 1
+                break
+        else:
+            counts["running"] += 1
+    env.close()
+    return counts
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_fuzz_short(env_id):
+    counts = _fuzz(env_id, episodes=20, max_steps=40, seed=11)
+    assert sum(counts.values()) == 20
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", IDS)
+def test_fuzz_200_episodes(env_id):
+    counts = _fuzz(env_id, episodes=200, max_steps=10_000, seed=12)
+    assert sum(counts.values()) == 200 and counts["running"] == 0
+
+
+@pytest.mark.slow
+def test_memory_flat_over_100k_steps():
+    def rss_mb():
+        with open(f"/proc/{os.getpid()}/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+        raise RuntimeError("no VmRSS")
+
+    env = gym.make("EvaHandrail-v0")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    for _ in range(5_000):  # warm up allocator and caches
+        if any(env.step(env.action_space.sample())[2:4]):
+            env.reset()
+    before = rss_mb()
+    for _ in range(100_000):
+        if any(env.step(env.action_space.sample())[2:4]):
+            env.reset()
+    assert rss_mb() - before < 20.0
+
+
+def test_fast_rpy_matches_robot_convention():
+    from eva_gym.env import _rpy
+    from eva_gym.robot import matrix_to_rpy, rpy_to_matrix
+
+    for rpy in np.random.default_rng(0).uniform(-1.5, 1.5, (200, 3)):
+        M = rpy_to_matrix(rpy)
+        np.testing.assert_allclose(_rpy(M.ravel()), matrix_to_rpy(M), atol=1e-14)
+
+
+def test_refused_grasp_reported_on_rising_edge_only():
+    env = gym.make("EvaReach-v0")
+    env.reset(seed=0)
+    a = np.zeros(8, np.float32)
+    a[3], a[7] = 1.0, 1.0  # right hand starts > 6 cm from its rail: refused
+    kinds = [[(e["hand"], e["kind"]) for e in env.step(a)[4]["grasp_events"]] for _ in range(3)]
+    assert kinds[0] == [("right", "refused")] and kinds[1] == [] and kinds[2] == []
+    a[7] = -1.0
+    env.step(a)
+    a[7] = 1.0
+    ev = env.step(a)[4]["grasp_events"]
+    assert [(e["hand"], e["kind"]) for e in ev] == [("right", "refused")] and "capture" in ev[0]["reason"]
+
+
+def test_reach_from_free_floating_scenario():
+    env = gym.make("EvaReach-v0", scenario="grasp_reach")
+    u = env.unwrapped
+    obs, info = env.reset(seed=0)
+    assert not u.latched.any()
+    from eva_gym.tasks import REACH_OPEN_GRIPPER_M
+
+    assert info["goal_distance"] == pytest.approx(u.rail_dist_m.min() + REACH_OPEN_GRIPPER_M)
+    assert info["goal_distance"] > 2 * u.robot.capture_distance_m
+
+
+def test_grasp_term_counts_latches_and_releases():
+    env = gym.make("EvaReach-v0")
+    u = env.unwrapped
+    assert u.reward_weights.grasp == 2.0 and gym.make("EvaHandrail-v0").unwrapped.reward_weights.grasp == 0.0
+    env.reset(seed=0)
+    a = np.zeros(8, np.float32)
+    a[3], a[7] = -1.0, -1.0  # let go of the left rail
+    info = env.step(a)[4]
+    assert [e["kind"] for e in info["grasp_events"]] == ["release"] and info["reward_grasp"] == -2.0
+    a[3] = 1.0  # the left hand is still on its rail and slow: it latches again
+    info = env.step(a)[4]
+    assert [e["kind"] for e in info["grasp_events"]] == ["grasp"] and info["reward_grasp"] == 2.0
