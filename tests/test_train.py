@@ -1,0 +1,162 @@
+"""Training path: config resolution, SAC and PPO runs that save, reload and evaluate, demonstrations
+(replay buffer and behaviour cloning from a Minari dataset), and rl-baselines3-zoo compatibility."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import eva_gym  # noqa: F401
+from train.config import ConfigError, parse_override, policy_kwargs, resolve
+from train.run import RunSpec, evaluate_run, load_run, random_policy_success, train
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_resolve_and_overrides():
+    cfg = resolve("ppo", "EvaReach-v0", dict([parse_override("batch_size=64"), parse_override("normalize=false")]))
+    assert cfg["batch_size"] == 64 and cfg["normalize"] is False
+    assert resolve("sac", "EvaMultiHandrail-v0")["n_timesteps"] == resolve("sac", "EvaHandrail-v0")["n_timesteps"]
+    with pytest.raises(ConfigError, match="unknown hyperparameter.*bach_size"):
+        resolve("ppo", "EvaReach-v0", {"bach_size": 64})
+    with pytest.raises(ConfigError, match="no entry for 'Nope-v0'"):
+        resolve("sac", "Nope-v0")
+    with pytest.raises(ConfigError, match="algo"):
+        resolve("td3", "EvaReach-v0")
+    assert policy_kwargs("dict(net_arch=dict(pi=[64, 64], vf=[64]), log_std_init=-0.5)") == {
+        "net_arch": {"pi": [64, 64], "vf": [64]}, "log_std_init": -0.5}
+    with pytest.raises(ConfigError):
+        policy_kwargs("__import__('os').system('true')")
+
+
+@pytest.mark.parametrize("algo,env_id,steps,extra", [
+    ("ppo", "EvaReach-v0", 2048, {"n_steps": 512}),
+    ("ppo", "EvaHandrail-v0", 2048, {"n_steps": 512}),
+    ("sac", "EvaReach-v0", 1500, {"learning_starts": 200}),
+    ("sac", "EvaHandrail-v0", 1500, {"learning_starts": 200}),
+])
+def test_train_save_reload_evaluate(tmp_path, algo, env_id, steps, extra):
+    out = train(RunSpec(algo, env_id, steps, seed=0, out=tmp_path / "run", overrides=extra,
+                        eval_freq=steps // 2, eval_episodes=2, progress_bar=False))
+    for f in ("model.zip", "config.yml", "evaluations.csv", "eval_curve.png"):
+        assert (out / f).exists(), f
+    assert list((out / "monitor").glob("*.monitor.csv")) and any((out / "tb").iterdir())
+    rows = json.loads((out / "evaluations.json").read_text())
+    assert [r["timesteps"] for r in rows][0] == 0 and rows[-1]["timesteps"] >= steps
+    cfg = yaml.safe_load((out / "config.yml").read_text())
+    assert cfg["hyperparams"]["n_timesteps"] and cfg["timesteps"] == steps and cfg["versions"]["mujoco"]
+    model, vecnorm, _ = load_run(out)
+    assert (vecnorm is not None) == bool(cfg["hyperparams"].get("normalize"))
+    s = evaluate_run(out, episodes=2)
+    assert s["episodes"] == 2 and 0.0 <= s["success_rate"] <= 1.0
+    assert np.isfinite(s["return_mean"]) and np.isfinite(s["final_position_error_m"])
+    assert json.loads((out / "evaluation.json").read_text())["episodes"] == 2
+
+
+def test_cli_refuses_bad_input(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "train", "--algo", "ppo", "--env", "EvaNope-v0", "--timesteps", "10",
+                        "--out", str(tmp_path / "x")], capture_output=True, text=True)
+    assert r.returncode == 2 and "EvaReach-v0" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "train", "--algo", "ppo", "--env", "EvaReach-v0", "--timesteps", "10",
+                        "--hyperparams", "bach_size=3", "--out", str(tmp_path / "y")], capture_output=True, text=True)
+    assert r.returncode == 2 and "bach_size" in r.stderr
+    assert not (tmp_path / "y" / "model.zip").exists()
+
+
+# ----------------------------------------------------------------------------- demonstrations
+def scripted_reach(env):
+    """Hand-coded expert for EvaReach: target the free hand's nearest rail point, close the hand."""
+    u = env.unwrapped
+    s = u.observation_structure
+    p_bar, eps = u.robot.p_bar_B, u.robot.workspace_half_extent_m
+
+    def act(obs):
+        a = np.zeros(8, dtype=np.float32)
+        rail = obs[s["nearest_rail_point_B"]].reshape(2, 3)
+        for k, hand in enumerate(("left", "right")):
+            a[4 * k : 4 * k + 3] = np.clip((rail[k] - p_bar[hand]) / eps, -1, 1)
+            a[4 * k + 3] = 1.0
+        return a
+    return act
+
+
+@pytest.fixture(scope="module")
+def reach_demos(tmp_path_factory):
+    import os
+
+    import minari
+    from minari import DataCollector
+
+    path = tmp_path_factory.mktemp("minari")
+    old = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(path)
+    env = DataCollector(gym.make("EvaReach-v0"), record_infos=False)
+    act = scripted_reach(env)
+    successes = 0
+    for seed in range(20):
+        obs, _ = env.reset(seed=seed)
+        while True:
+            obs, r, term, trunc, info = env.step(act(obs))
+            if term or trunc:
+                successes += info["is_success"]
+                break
+    env.create_dataset(dataset_id="eva/reach-scripted-v0", algorithm_name="scripted_reach", author="eva-gym tests",
+                       description="EvaReach-v0 rolled out by a hand-coded reach-and-close policy (tests)")
+    assert successes == 20  # the expert is an expert
+    yield "eva/reach-scripted-v0"
+    minari.delete_dataset("eva/reach-scripted-v0")
+    if old is None:
+        os.environ.pop("MINARI_DATASETS_PATH")
+    else:
+        os.environ["MINARI_DATASETS_PATH"] = old
+
+
+def test_sac_keeps_demos_in_replay_buffer(tmp_path, reach_demos):
+    from stable_baselines3 import SAC
+
+    from train.demos import DemoReplayBuffer, load_transitions
+
+    demos = load_transitions(reach_demos)
+    env = gym.make("EvaReach-v0")
+    model = SAC("MlpPolicy", env, buffer_size=len(demos) * 2 + 10, learning_starts=50, seed=0,
+                replay_buffer_class=DemoReplayBuffer, replay_buffer_kwargs={"demos": demos}, device="cpu")
+    model.learn(600)  # more than the free slots: the buffer wraps
+    buf = model.replay_buffer
+    assert buf.full and buf.n_demo == len(demos) and buf.pos >= buf.n_demo
+    np.testing.assert_array_equal(buf.actions[: len(demos), 0], demos.actions)
+    np.testing.assert_array_equal(buf.observations[: len(demos), 0], demos.obs.astype(buf.observations.dtype))
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_behaviour_cloning_from_minari_beats_random(tmp_path, reach_demos, algo):
+    out = train(RunSpec(algo, "EvaReach-v0", 1 if algo == "ppo" else 1, seed=0, out=tmp_path / algo,
+                        demos=reach_demos, overrides={"bc_epochs": 60, "learning_starts": 10} if algo == "sac"
+                        else {"bc_epochs": 60, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": 1e-6},
+                        eval_episodes=10, progress_bar=False))
+    losses = json.loads((out / "bc_losses.json").read_text())
+    assert losses[-1] < losses[0]
+    cloned = json.loads((out / "evaluations.json").read_text())[0]["success_rate"]  # before any RL step
+    random = random_policy_success("EvaReach-v0", 10)
+    assert cloned >= random + 0.5, (cloned, random)
+
+
+def test_missing_demo_dataset_fails_before_training(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such local Minari dataset"):
+        train(RunSpec("sac", "EvaReach-v0", 10, out=tmp_path / "r", demos="eva/nothing-v0", progress_bar=False))
+    assert not (tmp_path / "r" / "model.zip").exists()
+
+
+# ----------------------------------------------------------------------------- ecosystem
+@pytest.mark.parametrize("conf", [None, "train/hyperparams/ppo.yml"])
+def test_rl_zoo3_trains_our_env(tmp_path, conf):
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "EvaHandrail-v0",
+           "--gym-packages", "eva_gym", "-n", "2000", "--log-folder", str(tmp_path / "logs"), "--eval-freq", "-1"]
+    if conf:
+        cmd += ["--conf-file", str(ROOT / conf), "--hyperparams", "n_steps:1024"]
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert list((tmp_path / "logs" / "ppo").glob("EvaHandrail-v0_*/EvaHandrail-v0.zip"))

@@ -1,0 +1,93 @@
+"""Hyperparameters: YAML per algorithm keyed by env id (rl-baselines3-zoo format), with overrides.
+
+One source of truth: ``train/hyperparams/{algo}.yml``. ``resolve`` returns the entry for an env id
+with command-line overrides applied and every key checked, so a typo fails before training.
+"""
+from __future__ import annotations
+
+import ast
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ALGOS = ("sac", "ppo")
+
+# Keys this project's trainer understands beside the algorithm's own constructor arguments.
+RUNNER_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
+               "vec_env", "bc_epochs", "bc_batch_size", "bc_learning_rate"}
+ALGO_KEYS = {
+    "ppo": {"learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range",
+            "clip_range_vf", "normalize_advantage", "ent_coef", "vf_coef", "max_grad_norm", "use_sde",
+            "sde_sample_freq", "target_kl"},
+    "sac": {"learning_rate", "buffer_size", "learning_starts", "batch_size", "tau", "gamma", "train_freq",
+            "gradient_steps", "action_noise", "optimize_memory_usage", "ent_coef", "target_update_interval",
+            "target_entropy", "use_sde", "sde_sample_freq", "use_sde_at_warmup"},
+}
+
+
+class ConfigError(ValueError):
+    """A hyperparameter file entry or override is missing, unknown or malformed."""
+
+
+def hyperparams_path(algo: str) -> Path:
+    if algo not in ALGOS:
+        raise ConfigError(f"algo: expected one of {list(ALGOS)}, got {algo!r}")
+    return Path(str(resources.files("train") / "hyperparams" / f"{algo}.yml"))
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """``key=value`` with a YAML value (``batch_size=64``, ``normalize=false``, ``ent_coef=auto``)."""
+    if "=" not in item:
+        raise ConfigError(f"--hyperparams {item!r}: expected key=value")
+    key, raw = item.split("=", 1)
+    try:
+        return key.strip(), yaml.safe_load(raw)
+    except yaml.YAMLError as e:
+        raise ConfigError(f"--hyperparams {key}: cannot parse {raw!r} ({e})") from None
+
+
+def resolve(algo: str, env_id: str, overrides: dict[str, Any] | None = None, path: Path | None = None) -> dict:
+    """The hyperparameters of ``algo`` for ``env_id``: file entry, then overrides, all keys checked."""
+    path = path or hyperparams_path(algo)
+    table = yaml.safe_load(Path(path).read_text()) or {}
+    if env_id not in table:
+        raise ConfigError(f"{path.name}: no entry for {env_id!r}; entries: {', '.join(k for k in table if k != 'default')}")
+    cfg = dict(table[env_id])
+    cfg.update(overrides or {})
+    allowed = RUNNER_KEYS | ALGO_KEYS[algo]
+    unknown = sorted(set(cfg) - allowed)
+    if unknown:
+        raise ConfigError(f"{algo} {env_id}: unknown hyperparameter(s) {unknown}; allowed: {', '.join(sorted(allowed))}")
+    for k in ("n_timesteps", "policy"):
+        if k not in cfg:
+            raise ConfigError(f"{algo} {env_id}: {k} missing")
+    return cfg
+
+
+def policy_kwargs(value: Any) -> dict:
+    """rl-zoo's ``"dict(net_arch=[64, 64])"`` strings (or a mapping) -> kwargs, without eval."""
+    if value is None:
+        return {}
+    if isinstance(value, dict):
+        return dict(value)
+    try:
+        tree = ast.parse(str(value), mode="eval").body
+        return _literal(tree)
+    except (SyntaxError, ValueError) as e:
+        raise ConfigError(f"policy_kwargs: cannot parse {value!r} ({e})") from None
+
+
+def _literal(node):
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
+        return {kw.arg: _literal(kw.value) for kw in node.keywords}
+    if isinstance(node, ast.Dict):
+        return {_literal(k): _literal(v) for k, v in zip(node.keys, node.values)}
+    if isinstance(node, (ast.List, ast.Tuple)):
+        return [_literal(e) for e in node.elts]
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        return -_literal(node.operand)
+    if isinstance(node, ast.Constant):
+        return node.value
+    raise ValueError(f"only literals and dict(...) are allowed, got {ast.dump(node)[:60]}")

@@ -1,0 +1,121 @@
+"""Demonstrations for the agents: Minari datasets as transitions, a replay buffer that keeps them,
+and behaviour cloning on SB3's own policies (the ``imitation`` package does not fit our versions).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.buffers import ReplayBuffer
+
+
+@dataclass
+class Transitions:
+    obs: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    next_obs: np.ndarray
+    dones: np.ndarray
+    """1 where the episode terminated (not truncated): no bootstrapping past it."""
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+
+def load_transitions(dataset_id: str) -> Transitions:
+    """All transitions of a local Minari dataset (``MINARI_DATASETS_PATH`` says where they live)."""
+    import minari
+
+    try:
+        ds = minari.load_dataset(dataset_id)
+    except (FileNotFoundError, ValueError) as e:
+        raise FileNotFoundError(f"--demos {dataset_id!r}: no such local Minari dataset ({e}); "
+                                f"local ones: {sorted(minari.list_local_datasets())}") from None
+    parts = {k: [] for k in ("obs", "actions", "rewards", "next_obs", "dones")}
+    for ep in ds.iterate_episodes():
+        o = np.asarray(ep.observations, dtype=np.float64)
+        parts["obs"].append(o[:-1])
+        parts["next_obs"].append(o[1:])
+        parts["actions"].append(np.asarray(ep.actions, dtype=np.float32))
+        parts["rewards"].append(np.asarray(ep.rewards, dtype=np.float32))
+        parts["dones"].append(np.asarray(ep.terminations, dtype=np.float32))
+    if not parts["obs"]:
+        raise ValueError(f"--demos {dataset_id!r}: the dataset has no episodes")
+    return Transitions(**{k: np.concatenate(v) for k, v in parts.items()})
+
+
+class DemoReplayBuffer(ReplayBuffer):
+    """A replay buffer whose first ``len(demos)`` slots hold demonstrations for the whole run.
+
+    New transitions wrap around over the remaining slots only, so the expert's data is sampled
+    alongside the agent's from the first gradient step to the last (as in DDPGfD / SACfD).
+    """
+
+    def __init__(self, buffer_size, observation_space, action_space, device="auto", n_envs=1,
+                 optimize_memory_usage=False, handle_timeout_termination=True, demos: Transitions | None = None):
+        super().__init__(buffer_size, observation_space, action_space, device, n_envs=n_envs,
+                         optimize_memory_usage=False, handle_timeout_termination=handle_timeout_termination)
+        self.n_demo = 0
+        if demos is not None:
+            self.load_demos(demos)
+
+    def load_demos(self, demos: Transitions) -> None:
+        n = len(demos)
+        if n >= self.buffer_size // 2:
+            raise ValueError(f"{n} demo transitions do not fit in half the replay buffer ({self.buffer_size})")
+        self.observations[:n, 0] = demos.obs.reshape(n, *self.obs_shape)
+        self.next_observations[:n, 0] = demos.next_obs.reshape(n, *self.obs_shape)
+        self.actions[:n, 0] = demos.actions.reshape(n, self.action_dim)
+        self.rewards[:n, 0] = demos.rewards
+        self.dones[:n, 0] = demos.dones
+        self.timeouts[:n, 0] = 0.0
+        self.n_demo, self.pos, self.full = n, n, False
+
+    def add(self, *args, **kwargs) -> None:
+        super().add(*args, **kwargs)
+        if self.pos == 0 and self.full:  # wrapped: skip the demo slots
+            self.pos = self.n_demo
+
+
+def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int = 256, lr: float = 1e-3,
+                    vecnormalize=None, seed: int = 0) -> list[float]:
+    """Pretrain an SB3 PPO or SAC policy on (obs, action) pairs; returns the loss per epoch.
+
+    PPO: maximize the Gaussian policy's log-likelihood of the expert actions. SAC: regress the
+    actor's deterministic (tanh-squashed) action on them. With VecNormalize the demo observations
+    set the running statistics first, so the policy is cloned on what it will see.
+    """
+    obs = demos.obs
+    if vecnormalize is not None:
+        vecnormalize.obs_rms.mean = obs.mean(axis=0)
+        vecnormalize.obs_rms.var = obs.var(axis=0) + 1e-8
+        vecnormalize.obs_rms.count = float(len(obs))
+        obs = vecnormalize.normalize_obs(obs)
+    device = model.device
+    obs_t = th.as_tensor(obs, dtype=th.float32, device=device)
+    act_t = th.as_tensor(np.clip(demos.actions, -1 + 1e-4, 1 - 1e-4), dtype=th.float32, device=device)
+    policy = model.policy
+    is_sac = hasattr(policy, "actor") and hasattr(model, "critic")
+    params = policy.actor.parameters() if is_sac else policy.parameters()
+    opt = th.optim.Adam(params, lr=lr)
+    gen = th.Generator().manual_seed(seed)
+    losses = []
+    policy.set_training_mode(True)
+    for _ in range(epochs):
+        perm = th.randperm(len(obs_t), generator=gen)
+        total = 0.0
+        for i in range(0, len(perm), batch_size):
+            idx = perm[i : i + batch_size].to(device)
+            if is_sac:
+                loss = ((policy.actor(obs_t[idx], deterministic=True) - act_t[idx]) ** 2).mean()
+            else:
+                _, log_prob, _ = policy.evaluate_actions(obs_t[idx], act_t[idx])
+                loss = -log_prob.mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(idx)
+        losses.append(total / len(perm))
+    policy.set_training_mode(False)
+    return losses

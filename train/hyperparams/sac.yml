@@ -1,0 +1,37 @@
+# SAC hyperparameters per env id (rl-baselines3-zoo format). SAC does one gradient step per
+# `train_freq` env steps by default; on 2 cores that is ~70 env steps/s, so these train every
+# 4 steps with 2 gradient steps (about 2x faster per env step at similar sample efficiency).
+EvaReach-v0:
+  n_timesteps: !!float 5e4
+  policy: MlpPolicy
+  n_envs: 1
+  normalize: false
+  learning_rate: !!float 1e-3
+  buffer_size: 100000
+  batch_size: 128
+  learning_starts: 500
+  gamma: 0.95
+  tau: 0.02
+  train_freq: 4
+  gradient_steps: 2
+  ent_coef: auto
+  policy_kwargs: "dict(net_arch=[128, 128])"
+
+EvaHandrail-v0: &handrail
+  n_timesteps: !!float 1e6
+  policy: MlpPolicy
+  n_envs: 1
+  normalize: false
+  learning_rate: !!float 3e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 2000
+  gamma: 0.99
+  tau: 0.01
+  train_freq: 4
+  gradient_steps: 2
+  ent_coef: auto
+  policy_kwargs: "dict(net_arch=[256, 256])"
+
+EvaMultiHandrail-v0:
+  <<: *handrail

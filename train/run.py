@@ -1,0 +1,225 @@
+"""Train one SAC or PPO agent on an eva_gym id; everything a run produces goes in its folder.
+
+Folder contents: ``model.zip``, ``vecnormalize.pkl`` (if normalized), ``config.yml`` (resolved
+hyperparameters, arguments, versions), ``monitor/`` (per-env episode CSVs), ``tb/`` (TensorBoard),
+``evaluations.csv`` / ``evaluations.json`` and ``eval_curve.png`` (success rate and return against
+env steps, from deterministic episodes on seeds kept apart from training), ``bc_losses.json`` when
+behaviour cloning ran.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import platform
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import yaml
+
+import eva_gym  # noqa: F401
+from train.config import ALGO_KEYS, ALGOS, policy_kwargs, resolve
+from train.evaluation import EVAL_SEED_BASE, run_episodes, sb3_policy, summarize
+
+
+@dataclass
+class RunSpec:
+    algo: str
+    env_id: str
+    timesteps: int | None = None
+    seed: int = 0
+    out: Path | None = None
+    demos: str | None = None
+    overrides: dict = field(default_factory=dict)
+    eval_freq: int | None = None
+    eval_episodes: int = 10
+    progress_bar: bool = True
+    verbose: int = 0
+
+
+def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, monitor_dir: Path | None, vec_env: str):
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    def factory(rank: int):
+        def _init():
+            import eva_gym  # noqa: F401  (subprocesses register the ids too)
+
+            env = gym.make(env_id, **env_kwargs)
+            path = None if monitor_dir is None else str(monitor_dir / str(rank))
+            return Monitor(env, filename=path, info_keywords=("is_success",))
+        return _init
+
+    fns = [factory(i) for i in range(n_envs)]
+    venv = SubprocVecEnv(fns, start_method="forkserver") if vec_env == "subproc" and n_envs > 1 else DummyVecEnv(fns)
+    venv.seed(seed)
+    return venv
+
+
+def _versions() -> dict:
+    import mujoco
+    import stable_baselines3
+    import torch
+
+    return {"python": platform.python_version(), "mujoco": str(mujoco.__version__), "torch": str(torch.__version__),
+            "stable_baselines3": str(stable_baselines3.__version__), "eva_gym": str(eva_gym.__version__)}
+
+
+def train(spec: RunSpec) -> Path:
+    """Train, evaluate along the way, save the run folder; returns its path."""
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if spec.algo not in ALGOS:
+        raise ValueError(f"algo: expected one of {list(ALGOS)}, got {spec.algo!r}")
+    if spec.env_id not in gym.registry:
+        ids = sorted(k for k in gym.registry if k.startswith("Eva"))
+        raise ValueError(f"env: unknown id {spec.env_id!r}; eva_gym ids: {', '.join(ids)}")
+    cfg = resolve(spec.algo, spec.env_id, spec.overrides)
+    timesteps = int(spec.timesteps if spec.timesteps is not None else cfg["n_timesteps"])
+    if timesteps < 1:
+        raise ValueError(f"timesteps: expected >= 1, got {timesteps}")
+    out = Path(spec.out or f"runs/{spec.algo}_{spec.env_id}_s{spec.seed}")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "monitor").mkdir(exist_ok=True)
+    torch.set_num_threads(1)  # determinism and no oversubscription on 2 cores
+
+    demos = None
+    if spec.demos:
+        from train.demos import load_transitions
+
+        demos = load_transitions(spec.demos)  # fail early, before building anything
+
+    env_kwargs = dict(cfg.get("env_kwargs") or {})
+    n_envs = int(cfg.get("n_envs", 1))
+    venv = make_vec_env(spec.env_id, n_envs, spec.seed, env_kwargs, out / "monitor", cfg.get("vec_env", "dummy"))
+    vecnorm = None
+    if cfg.get("normalize"):
+        venv = vecnorm = VecNormalize(venv, norm_obs=True, norm_reward=(spec.algo == "ppo"), gamma=cfg.get("gamma", 0.99))
+
+    algo_kwargs = {k: v for k, v in cfg.items() if k in ALGO_KEYS[spec.algo]}
+    pk = policy_kwargs(cfg.get("policy_kwargs"))
+    Algo = {"ppo": PPO, "sac": SAC}[spec.algo]
+    if spec.algo == "sac" and demos is not None:
+        from train.demos import DemoReplayBuffer
+
+        algo_kwargs["replay_buffer_class"] = DemoReplayBuffer
+        algo_kwargs["replay_buffer_kwargs"] = {"demos": demos}
+    model = Algo(cfg["policy"], venv, seed=spec.seed, policy_kwargs=pk, tensorboard_log=str(out / "tb"),
+                 verbose=spec.verbose, device="cpu", **algo_kwargs)
+
+    bc_losses = None
+    if demos is not None:
+        from train.demos import behaviour_clone
+
+        bc_losses = behaviour_clone(model, demos, epochs=int(cfg.get("bc_epochs", 20)),
+                                    batch_size=int(cfg.get("bc_batch_size", 256)),
+                                    lr=float(cfg.get("bc_learning_rate", 1e-3)), vecnormalize=vecnorm, seed=spec.seed)
+        (out / "bc_losses.json").write_text(json.dumps(bc_losses))
+
+    eval_freq = int(spec.eval_freq or max(timesteps // 10, 1))
+    seeds = [EVAL_SEED_BASE + spec.seed * 1000 + i for i in range(spec.eval_episodes)]
+    rows: list[dict] = []
+
+    def evaluate(steps: int) -> None:
+        t0 = time.perf_counter()
+        summary = summarize(run_episodes(sb3_policy(model, vecnorm), spec.env_id, seeds, env_kwargs))
+        rows.append({"timesteps": steps, "success_rate": summary["success_rate"], "return_mean": summary["return_mean"],
+                     "final_position_error_m": summary["final_position_error_m"],
+                     "wall_time_s": time.perf_counter() - t_start, "eval_time_s": time.perf_counter() - t0})
+        _write_curve(out, rows)
+
+    class PeriodicEval(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps // eval_freq > (self.num_timesteps - self.training_env.num_envs) // eval_freq:
+                evaluate(self.num_timesteps)
+            return True
+
+    t_start = time.perf_counter()
+    evaluate(0)
+    model.learn(total_timesteps=timesteps, callback=PeriodicEval(), progress_bar=spec.progress_bar)
+    if not rows or rows[-1]["timesteps"] != model.num_timesteps:
+        evaluate(model.num_timesteps)
+    wall = time.perf_counter() - t_start
+
+    model.save(out / "model.zip")
+    if vecnorm is not None:
+        vecnorm.save(str(out / "vecnormalize.pkl"))
+    resolved = {"algo": spec.algo, "env_id": spec.env_id, "seed": spec.seed, "timesteps": timesteps,
+                "demos": spec.demos, "hyperparams": cfg, "env_kwargs": env_kwargs, "eval_freq": eval_freq,
+                "eval_seeds": seeds, "wall_time_s": wall, "steps_per_s": model.num_timesteps / wall,
+                "versions": _versions()}
+    tmp = out / "config.yml.tmp"
+    tmp.write_text(yaml.safe_dump(resolved, sort_keys=False))
+    tmp.replace(out / "config.yml")
+    venv.close()
+    return out
+
+
+def _write_curve(out: Path, rows: list[dict]) -> None:
+    with open(out / "evaluations.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    (out / "evaluations.json").write_text(json.dumps(rows, indent=1))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = [r["timesteps"] for r in rows]
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.2))
+    ax[0].plot(steps, [r["success_rate"] for r in rows], "o-")
+    ax[0].set(xlabel="env steps", ylabel="success rate", ylim=(-0.05, 1.05))
+    ax[1].plot(steps, [r["return_mean"] for r in rows], "o-")
+    ax[1].set(xlabel="env steps", ylabel="mean return")
+    fig.suptitle(out.name)
+    fig.tight_layout()
+    fig.savefig(out / "eval_curve.png", dpi=90)
+    plt.close(fig)
+
+
+def load_run(run_dir: Path) -> tuple[Any, Any, dict]:
+    """(model, VecNormalize or None, config) of a saved run folder."""
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    run_dir = Path(run_dir)
+    cfg_path = run_dir / "config.yml"
+    if not cfg_path.exists():
+        raise FileNotFoundError(f"{run_dir}: no config.yml (not a finished `python -m train` run)")
+    cfg = yaml.safe_load(cfg_path.read_text())
+    model = {"ppo": PPO, "sac": SAC}[cfg["algo"]].load(run_dir / "model.zip", device="cpu")
+    vecnorm = None
+    if (run_dir / "vecnormalize.pkl").exists():
+        dummy = DummyVecEnv([lambda: gym.make(cfg["env_id"], **cfg.get("env_kwargs", {}))])
+        vecnorm = VecNormalize.load(str(run_dir / "vecnormalize.pkl"), dummy)
+        vecnorm.training = False
+        vecnorm.norm_reward = False
+    return model, vecnorm, cfg
+
+
+def evaluate_run(run_dir: Path, episodes: int = 20, video: bool = False, seed_base: int = EVAL_SEED_BASE + 500_000) -> dict:
+    """Evaluate a saved run on fresh seeds; writes evaluation.json (and a video) into the run."""
+    model, vecnorm, cfg = load_run(run_dir)
+    seeds = [seed_base + i for i in range(episodes)]
+    eps = run_episodes(sb3_policy(model, vecnorm), cfg["env_id"], seeds, cfg.get("env_kwargs", {}),
+                       video_path=(Path(run_dir) / "rollout.mp4") if video else None)
+    summary = summarize(eps)
+    summary.update({"run": str(run_dir), "algo": cfg["algo"], "env_id": cfg["env_id"], "seeds": seeds})
+    (Path(run_dir) / "evaluation.json").write_text(json.dumps(summary, indent=1, default=float))
+    return summary
+
+
+def random_policy_success(env_id: str, episodes: int, seed: int = 0, env_kwargs: dict | None = None) -> float:
+    """Success rate of uniform random actions on the evaluation seeds (the baseline to beat)."""
+    env = gym.make(env_id, **(env_kwargs or {}))
+    env.action_space.seed(seed)
+    sample = lambda _obs: env.action_space.sample()  # noqa: E731
+    seeds = [EVAL_SEED_BASE + seed * 1000 + i for i in range(episodes)]
+    return summarize(run_episodes(sample, env_id, seeds, env_kwargs))["success_rate"]
