@@ -58,6 +58,14 @@ def _rpy(xmat) -> np.ndarray:
                      math.atan2(r[3], r[0])])
 
 
+def _as_slice(idx: np.ndarray):
+    """``idx`` as a slice when it is a contiguous ascending run, else ``idx`` itself."""
+    idx = np.asarray(idx)
+    if idx.size and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
 def _event_dict(e: GraspEvent) -> dict:
     """A grasp event as plain data (dicts and arrays compare and pickle in vector envs)."""
     return {"hand": e.hand, "kind": e.kind, "time": e.time, "graspable": e.graspable,
@@ -281,7 +289,14 @@ class EvaHandrailEnv(gym.Env):
         self._torque_hi = m.actuator_ctrlrange[self._arm_act, 1].copy()
         self._p_bar = np.stack([r.p_bar_B[h] for h in HANDS])
         self._eps = np.asarray(r.workspace_half_extent_m, dtype=float)
+        self._p_bar_t = [tuple(row) for row in self._p_bar.tolist()]
+        self._eps_t = tuple(self._eps.tolist())
+        # contiguous index sets as slices: fancy indexing costs microseconds per call
+        self._arm_act_idx = _as_slice(self._arm_act)
+        self._arm_q_idx = _as_slice(self._arm_q)
+        self._arm_v_idx = _as_slice(self._arm_v)
         self._jac = np.zeros((3, m.nv))
+        self._qe = np.empty(4)
         self._sigma_force = np.asarray(self.scenario.weights.force, dtype=float)
         self._sigma_velocity = np.asarray(self.scenario.weights.torso_velocity, dtype=float)
         self._shoulder_body = [m.body(f"{h}_link1").id for h in HANDS]
@@ -419,31 +434,39 @@ class EvaHandrailEnv(gym.Env):
     def _servo(self) -> bool:
         return self.tracker is not None and not self.tracker.per_physics_step
 
-    def _check_action(self, action) -> np.ndarray:
+    def _check_action(self, action) -> list[float]:
         a = np.asarray(action, dtype=np.float64)
         n = self.action_space.shape[0]
+        if a.shape == (n,):
+            # per step: float arithmetic on the list beats numpy's per-call overhead on 8 entries
+            v = a.tolist()
+            if all(map(math.isfinite, v)):
+                return [-1.0 if x < -1.0 else (1.0 if x > 1.0 else x) for x in v]  # documented clip
         if a.shape != (n,):
             raise ValueError(f"action: expected shape ({n},) for control_mode={self.control_mode!r}, got {a.shape}")
         if not np.isfinite(a).all():
             bad = np.flatnonzero(~np.isfinite(a)).tolist()
             raise ValueError(f"action: non-finite value at index {bad} ({a[bad].tolist()}); every entry must be finite")
-        return np.minimum(np.maximum(a, -1.0), 1.0)  # documented: outside [-1, 1] is clipped
+        raise AssertionError("unreachable")
 
     def step(self, action):
         a = self._check_action(action)
         m, d = self.model, self.data
         if self.control_mode == "hand_target":
-            self._p_target = self._p_bar + self._eps * a[[0, 1, 2, 4, 5, 6]].reshape(2, 3)
+            (bl0, bl1, bl2), (br0, br1, br2) = self._p_bar_t
+            e0, e1, e2 = self._eps_t
+            self._p_target = np.array([[bl0 + e0 * a[0], bl1 + e1 * a[1], bl2 + e2 * a[2]],
+                                       [br0 + e0 * a[4], br1 + e1 * a[5], br2 + e2 * a[6]]])
             cmd = (a[3] > 0.0, a[7] > 0.0)
         else:
             cmd = (a[14] > 0.0, a[15] > 0.0)
         events = self._apply_grasp_commands(cmd)
 
         if self.control_mode == "joint_torque":
-            d.ctrl[self._arm_act] = a[:14] * self._torque_scale
+            d.ctrl[self._arm_act] = np.array(a[:14]) * self._torque_scale
             mujoco.mj_step(m, d, nstep=self.frame_skip)
         elif not self.tracker.per_physics_step:
-            d.ctrl[self._arm_act] = self.tracker(m, d, self._p_target, self.latched)
+            d.ctrl[self._arm_act_idx] = self.tracker(m, d, self._p_target, self.latched)
             mujoco.mj_step(m, d, nstep=self.frame_skip)
         else:
             for _ in range(self.frame_skip):
@@ -461,7 +484,7 @@ class EvaHandrailEnv(gym.Env):
         failure = self._failure()
         success = failure is None and self.task.is_success(self)
         wrench = self.latch.wrench_W
-        f_contact = np.stack([wrench["left"][:3], wrench["right"][:3]])
+        f_contact = np.concatenate((wrench["left"][:3], wrench["right"][:3])).reshape(2, 3)
         terms = reward_terms(self.reward_weights, distance_prev=dist_prev, distance=self._goal_distance,
                              f_contact_W=f_contact, sigma_force=self._sigma_force, f_grip_N=self.robot.grip_force_limit_N,
                              v_torso_W=d.qvel[0:3], sigma_velocity=self._sigma_velocity, dt_s=self.dt,
@@ -508,8 +531,11 @@ class EvaHandrailEnv(gym.Env):
         if self._bad_state_warnings() != self._warn0:
             return True
         d = self.data
-        s = np.abs(d.qvel).max() + np.abs(d.qpos[0:3]).max()
-        return not (s < _DIVERGED_STATE)  # also catches NaN
+        # max(map(abs, ...)) on lists: the same value as np.abs(...).max() at a fraction of the cost;
+        # a NaN anywhere must count, and Python's max skips NaN unless first: check the sums too
+        qv, qp = d.qvel.tolist(), d.qpos[0:3].tolist()
+        s = max(map(abs, qv)) + max(map(abs, qp))
+        return not (s < _DIVERGED_STATE and math.isfinite(sum(qv) + sum(qp)))
 
     def _observe(self) -> None:
         m, d, o = self.model, self.data, self._obs
@@ -521,19 +547,19 @@ class EvaHandrailEnv(gym.Env):
             mujoco.mj_forward(m, d)
         R = d.xmat[self._torso].reshape(3, 3)
         p = d.xpos[self._torso]
-        self.latched[0] = self.latch.holds["left"] is not None
-        self.latched[1] = self.latch.holds["right"] is not None
+        holds = self.latch.holds
+        self.latched[:] = (holds["left"] is not None, holds["right"] is not None)
 
         dp = p - self._goal_pos
         o[0:3] = dp
         q = d.xquat[self._torso]
-        qe = np.empty(4)
+        qe = self._qe
         mujoco.mju_negQuat(qe, self._goal_quat)
         mujoco.mju_mulQuat(qe, qe, q)
         mujoco.mju_quat2Vel(o[3:6], qe, 1.0)  # rotation vector of R_goal^T R
         o[6:12] = d.qvel[0:6]
-        o[12:26] = d.qpos[self._arm_q]
-        qd = d.qvel[self._arm_v]
+        o[12:26] = d.qpos[self._arm_q_idx]
+        qd = d.qvel[self._arm_v]  # a gather, not a view: the matmuls below must see the same layout
         o[26:40] = qd
         sites = d.site_xpos[self._site]
         pb = (sites - p) @ R  # rows: R^T (p_site - p)

@@ -116,6 +116,20 @@ class GraspLatch:
             raise ValueError("model has no grasp welds: build it with eva_gym.scene.build_scene")
         self._efc_mask = np.zeros(0)
         self._qfrc = np.zeros(m.nv)
+        # efc rows come equality first, in eq-id order; a weld has 6 rows
+        self._eq_lower = {h: [self._eq[g] for g in HANDS if self._eq[g] < self._eq[h]] for h in HANDS}
+        self._dense = not mujoco.mj_isSparse(m)
+        self._only_welds = m.neq == len(HANDS) and all(m.eq_type[self._eq[h]] == mujoco.mjtEq.mjEQ_WELD for h in HANDS)
+        # rail axes as floats (a, b - a, |b - a|^2, |b - a|): the per-step grasp test in plain arithmetic
+        sc = self.scenario
+        self._rails = []
+        for rail in sc.handrails:
+            a, b = rail.axis_W(sc.surface)
+            ab = b - a
+            self._rails.append((*a.tolist(), *ab.tolist(), float(ab @ ab), float(np.linalg.norm(ab))))
+        n = sc.surface.normal_at()
+        self._surf = (tuple(n.tolist()), tuple((np.array([0.0, 0.0, sc.surface.height]) + sc.surface.standoff * n).tolist())) \
+            if sc.surface.graspable else None
         self._vel = np.zeros(6)
         self._cross = np.zeros(3)
 
@@ -141,7 +155,7 @@ class GraspLatch:
             h = self.holds[hand]
             return GraspEvent(hand, "refused", t, h.graspable, h.point_W, "already latched")
         p = self.site_W(hand).copy()
-        hit = nearest_graspable(self.scenario, p)
+        hit = self._nearest(p)
         if hit is None:
             return GraspEvent(hand, "refused", t, reason="nothing graspable in this scenario")
         if hit.distance > self.robot.capture_distance_m:
@@ -154,6 +168,24 @@ class GraspLatch:
         self._activate(hand, p)
         self.holds[hand] = Hold(hit.graspable, hit.point_W, hit.s, hit.distance, t)
         return GraspEvent(hand, "grasp", t, hit.graspable, hit.point_W)
+
+    def _nearest(self, p_W: np.ndarray) -> GraspPoint | None:
+        """:func:`nearest_graspable` with the rails cached, in float arithmetic (called per step)."""
+        px, py, pz = p_W.tolist()
+        best = None
+        for i, (ax, ay, az, bx, by, bz, ab2, ab_len) in enumerate(self._rails):
+            t = ((px - ax) * bx + (py - ay) * by + (pz - az) * bz) / ab2
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            qx, qy, qz = ax + t * bx, ay + t * by, az + t * bz
+            dist = math.sqrt((px - qx) ** 2 + (py - qy) ** 2 + (pz - qz) ** 2)
+            if best is None or dist < best[1]:
+                best = (i, dist, (qx, qy, qz), t * ab_len)
+        if self._surf is not None:
+            (nx, ny, nz), (bx, by, bz) = self._surf
+            h = (px - bx) * nx + (py - by) * ny + (pz - bz) * nz
+            if best is None or abs(h) < best[1]:
+                best = (SURFACE_ID, abs(h), (px - h * nx, py - h * ny, pz - h * nz), 0.0)
+        return None if best is None else GraspPoint(best[0], np.array(best[2]), best[1], best[3])
 
     def release(self, hand: str, kind: str = "release", reason: str = "") -> GraspEvent | None:
         """Free ``hand``; None if it was not latched."""
@@ -195,7 +227,8 @@ class GraspLatch:
                 continue
             w = self._read_wrench(hand)
             self.wrench_W[hand] = w
-            f, tau = math.sqrt(w[0:3] @ w[0:3]), math.sqrt(w[3:6] @ w[3:6])
+            fx, fy, fz, tx, ty, tz = w.tolist()
+            f, tau = math.sqrt(fx * fx + fy * fy + fz * fz), math.sqrt(tx * tx + ty * ty + tz * tz)
             if f > self.robot.grip_force_limit_N or tau > self.robot.grip_torque_limit_Nm:
                 h.over_limit_s += dt
                 if h.over_limit_s > self.robot.grip_slip_time_s + 1e-12:
@@ -218,11 +251,27 @@ class GraspLatch:
         nefc = d.nefc
         if nefc == 0:
             return np.zeros(6)
+        if self._dense and self._only_welds:
+            # the weld's 6 rows follow those of the active welds with lower ids; J^T f over just
+            # them (the other rows carry zero force) is the same sum, 6 rows instead of nefc
+            eq = self._eq[hand]
+            eq_active = d.eq_active
+            r0 = 6 * sum(1 for e in self._eq_lower[hand] if eq_active[e])
+            efc_id = d.efc_id
+            if r0 + 6 <= nefc and efc_id[r0] == eq and efc_id[r0 + 5] == eq and d.efc_type[r0] == _EQUALITY:
+                nv = m.nv
+                mujoco.mju_mulMatTVec(self._qfrc, d.efc_J[r0 * nv:(r0 + 6) * nv].reshape(6, nv), d.efc_force[r0:r0 + 6])
+                return self._wrench_from_qfrc(hand)
         rows = (d.efc_type[:nefc] == _EQUALITY) & (d.efc_id[:nefc] == self._eq[hand])
         if not rows.any():
             return np.zeros(6)
         force = np.where(rows, d.efc_force[:nefc], 0.0)
         mujoco.mj_mulJacTVec(m, d, self._qfrc, force)
+        return self._wrench_from_qfrc(hand)
+
+    def _wrench_from_qfrc(self, hand: str) -> np.ndarray:
+        """[f_W; tau_W about the grasp site] from the weld's generalized force on the free joint."""
+        d = self.data
         R = d.xmat[self._torso].reshape(3, 3)
         o = d.xpos[self._torso]
         p = d.site_xpos[self._site[hand]]

@@ -27,8 +27,16 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
+import math
+
 import mujoco
 import numpy as np
+
+try:  # the gufunc behind np.linalg.solve: the same LAPACK call without ~8 us of Python checks
+    from numpy.linalg import _umath_linalg as _ulinalg
+    _solve = lambda a, b: _ulinalg.solve(a, b, signature="dd->d")  # noqa: E731
+except (ImportError, AttributeError):  # pragma: no cover
+    _solve = np.linalg.solve
 
 from eva_gym.robot import TORSO_BODY, RobotInfo, grasp_site, hand_body
 from eva_gym.scenario import HANDS
@@ -129,15 +137,24 @@ class JointServoTracker:
         self._cols = [slice(int(a[0]), int(a[-1]) + 1) if np.all(np.diff(a) == 1) else a for a in dadr]
         self._e = np.zeros((2, 6))
         self._lam2 = np.eye(6) * self.ik_damping_m ** 2
+        self._jac_views = [(self._jac[i, 0], self._jac[i, 1]) for i in range(2)]
+        self._Jraw = np.zeros((2, 2, 3, 7))  # the arm columns of _jac, gathered
+        self._qsl = _contiguous(self._qadr)
+        self._max_e2 = self.max_error_m ** 2
 
     def __call__(self, model, data, p_target_B, latched):
         """Joint angle references (14,), rad, for the servos configured in :meth:`reset`."""
         R = data.xmat[self._torso].reshape(3, 3)
         e = self._e
         e[:, :3] = p_target_B - (data.site_xpos[self._site] - data.xpos[self._torso]) @ R  # torso frame
-        n2 = (e[:, :3] * e[:, :3]).sum(axis=1)
-        if n2.max() > self.max_error_m ** 2:
-            e[:, :3] *= np.minimum(1.0, self.max_error_m / np.sqrt(np.maximum(n2, 1e-24)))[:, None]
+        # the clip in float arithmetic: two 3-vectors, numpy's per-call cost dominates
+        (a0, a1, a2, *_), (b0, b1, b2, *_) = e.tolist()
+        n2 = (a0 * a0 + a1 * a1 + a2 * a2, b0 * b0 + b1 * b1 + b2 * b2)
+        if max(n2) > self._max_e2:
+            for i in range(2):
+                k = self.max_error_m / math.sqrt(max(n2[i], 1e-24))
+                if k < 1.0:
+                    e[i, :3] *= k
         # tilt task: the gripper axis (hand z) parallel to the torso's z, rotation about it free;
         # two held points alone leave the torso free to pitch about the line between the hands.
         # axis x (0, 0, 1) written out: np.cross costs ~50 us a call.
@@ -145,21 +162,32 @@ class JointServoTracker:
         e[:, 3] = axis_B[:, 1] * self.tilt_weight_m
         e[:, 4] = -axis_B[:, 0] * self.tilt_weight_m
         jac = self._jac
-        mujoco.mj_jacSite(model, data, jac[0, 0], jac[0, 1], self._site[0])
-        mujoco.mj_jacSite(model, data, jac[1, 0], jac[1, 1], self._site[1])
-        J = R.T @ np.stack((jac[0, :, :, self._cols[0]], jac[1, :, :, self._cols[1]]))  # (2, 2, 3, 7)
-        J = J.reshape(2, 6, 7)
+        (jp0, jr0), (jp1, jr1) = self._jac_views
+        mujoco.mj_jacSite(model, data, jp0, jr0, self._site[0])
+        mujoco.mj_jacSite(model, data, jp1, jr1, self._site[1])
+        Jraw = self._Jraw
+        Jraw[0] = jac[0, :, :, self._cols[0]]
+        Jraw[1] = jac[1, :, :, self._cols[1]]
+        J = (R.T @ Jraw).reshape(2, 6, 7)  # (2, 2, 3, 7): hand, (position, rotation), torso axis, joint
         J[:, 3:] *= self.tilt_weight_m
         Jt = J.transpose(0, 2, 1)
-        q = data.qpos[self._qadr].reshape(2, 7)
+        q = data.qpos[self._qsl].reshape(2, 7)
         z = self.null_gain * (self._q_nom - q)
         # dq = J^T A (e - J z) + z, A = (J J^T + lambda^2 I)^-1: the damped step towards e plus the
         # nominal-posture pull z with its task-space part removed (approximately, A being damped)
         y = e - (J @ z[:, :, None])[:, :, 0]
-        dq = (Jt @ np.linalg.solve(J @ Jt + self._lam2, y[:, :, None]))[:, :, 0] + z
+        dq = (Jt @ _solve(J @ Jt + self._lam2, y[:, :, None]))[:, :, 0] + z
         out = (q + dq).ravel()
         np.clip(out, self._lo, self._hi, out=out)
         return out
+
+
+def _contiguous(idx):
+    """``idx`` as a slice when it is a contiguous ascending run (a view, no gather), else itself."""
+    idx = np.asarray(idx)
+    if idx.size and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
 
 
 class CartesianImpedanceTracker:
