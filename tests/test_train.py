@@ -160,3 +160,17 @@ def test_rl_zoo3_trains_our_env(tmp_path, conf):
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     assert list((tmp_path / "logs" / "ppo").glob("EvaHandrail-v0_*/EvaHandrail-v0.zip"))
+
+
+def test_sac_learns_reach_above_random(tmp_path):
+    """A fixed-seed SAC run on EvaReach-v0 (YAML hyperparameters, 10k steps, ~70 s on 2 cores).
+
+    Measured: success 0.4 on the 10 evaluation seeds at 10k steps (1.0 at 4k, then a dip that
+    SAC recovers from), against 0.0 for uniform random actions.
+    """
+    out = train(RunSpec("sac", "EvaReach-v0", 10_000, seed=0, out=tmp_path / "sac", eval_freq=10_000,
+                        eval_episodes=10, progress_bar=False))
+    final = json.loads((out / "evaluations.json").read_text())[-1]
+    random = random_policy_success("EvaReach-v0", 10)
+    assert final["timesteps"] == 10_000
+    assert final["success_rate"] >= random + 0.3, (final["success_rate"], random)

@@ -8,14 +8,14 @@ EvaReach-v0:
   normalize: false
   learning_rate: !!float 1e-3
   buffer_size: 100000
-  batch_size: 128
-  learning_starts: 500
+  batch_size: 64
+  learning_starts: 300
   gamma: 0.95
   tau: 0.02
-  train_freq: 4
-  gradient_steps: 2
+  train_freq: 1
+  gradient_steps: 1
   ent_coef: auto
-  policy_kwargs: "dict(net_arch=[128, 128])"
+  policy_kwargs: "dict(net_arch=[64, 64])"
 
 EvaHandrail-v0: &handrail
   n_timesteps: !!float 1e6

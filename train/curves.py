@@ -1,0 +1,127 @@
+"""Learning curves: success rate against env steps for SAC, PPO, SAC+demos and PPO+BC, per task.
+
+    python -m train.curves [--budget small|full] [--envs ID ...] [--variants sac ppo sac_demos ppo_bc]
+                           [--seeds 0 1 2] [--demos ID=DATASET ...] [--runs runs/curves] [--out results/rl]
+
+Each (env, variant, seed) is one ``python -m train`` run in ``RUNS/{env}/{variant}_s{seed}`` (an
+existing finished run is reused, not retrained). The script then draws ``OUT/curves_{env}.png``
+(mean and min-max band over seeds) and writes ``OUT/table.md`` and ``OUT/table.json``: per cell the
+budget, the seeds, the wall time, the final and best evaluation success rates. Variants with
+demonstrations need a Minari dataset per env (``--demos EvaReach-v0=eva/reach-expert-v0``); a cell
+without one is listed as skipped, never silently dropped.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import yaml
+
+VARIANTS = {"sac": ("sac", False), "ppo": ("ppo", False), "sac_demos": ("sac", True), "ppo_bc": ("ppo", True)}
+ENVS = ("EvaReach-v0", "EvaHandrail-v0", "EvaMultiHandrail-v0")
+SMALL_BUDGET = {"sac": 20_000, "ppo": 100_000}
+"""--budget small: env steps per run (fits a 2-core machine in minutes per run)."""
+
+
+def cell_budget(algo: str, env_id: str, budget: str) -> int:
+    from train.config import resolve
+
+    full = int(resolve(algo, env_id)["n_timesteps"])
+    return min(full, SMALL_BUDGET[algo]) if budget == "small" else full
+
+
+def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos: str | None) -> dict:
+    from train.run import RunSpec, train
+
+    algo, _ = VARIANTS[variant]
+    out = runs / env_id / f"{variant}_s{seed}"
+    cfg_path = out / "config.yml"
+    if cfg_path.exists() and yaml.safe_load(cfg_path.read_text()).get("timesteps") == steps:
+        print(f"reusing {out}")
+    else:
+        train(RunSpec(algo, env_id, steps, seed, out, demos, eval_freq=max(steps // 20, 1), eval_episodes=10))
+    cfg = yaml.safe_load(cfg_path.read_text())
+    rows = json.loads((out / "evaluations.json").read_text())
+    return {"env": env_id, "variant": variant, "seed": seed, "timesteps": steps, "wall_time_s": cfg["wall_time_s"],
+            "final_success": rows[-1]["success_rate"], "best_success": max(r["success_rate"] for r in rows),
+            "curve": [(r["timesteps"], r["success_rate"]) for r in rows], "run": str(out)}
+
+
+def draw(env_id: str, cells: list[dict], out: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for variant in VARIANTS:
+        mine = [c for c in cells if c["variant"] == variant]
+        if not mine:
+            continue
+        steps = np.array([s for s, _ in mine[0]["curve"]])
+        ys = np.array([[v for _, v in c["curve"]][: len(steps)] for c in mine if len(c["curve"]) >= len(steps)])
+        ax.plot(steps, ys.mean(0), label=f"{variant} ({len(ys)} seed{'s' if len(ys) > 1 else ''})")
+        ax.fill_between(steps, ys.min(0), ys.max(0), alpha=0.2)
+    ax.set(xlabel="env steps", ylabel="evaluation success rate", ylim=(-0.05, 1.05), title=env_id)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = out / f"curves_{env_id}.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def write_table(cells: list[dict], skipped: list[str], out: Path, command: str) -> None:
+    lines = [f"Made by `{command}`.", "", "| env | variant | budget (steps) | seeds | wall time per run (s) | "
+             "final success (mean) | best success (mean) |", "|---|---|---|---|---|---|---|"]
+    groups: dict = {}
+    for c in cells:
+        groups.setdefault((c["env"], c["variant"]), []).append(c)
+    for (env, variant), cs in groups.items():
+        mean = lambda k: sum(c[k] for c in cs) / len(cs)  # noqa: E731
+        lines.append(f"| {env} | {variant} | {cs[0]['timesteps']:,} | {', '.join(str(c['seed']) for c in cs)} | "
+                     f"{mean('wall_time_s'):.0f} | {mean('final_success'):.2f} | {mean('best_success'):.2f} |")
+    if skipped:
+        lines += ["", "Skipped: " + "; ".join(skipped)]
+    lines += ["", "Success: 10 deterministic evaluation episodes on seeds kept apart from training, "
+              "every 1/20 of the budget; final = at the end of the budget, best = best evaluation."]
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+    (out / "table.json").write_text(json.dumps({"cells": cells, "skipped": skipped, "command": command}, indent=1))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m train.curves", description=__doc__.splitlines()[0])
+    p.add_argument("--budget", choices=("small", "full"), default="small")
+    p.add_argument("--envs", nargs="*", default=list(ENVS), choices=ENVS)
+    p.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS))
+    p.add_argument("--seeds", nargs="*", type=int, default=[0, 1, 2])
+    p.add_argument("--demos", nargs="*", default=[], metavar="ENV_ID=DATASET")
+    p.add_argument("--runs", type=Path, default=Path("runs/curves"))
+    p.add_argument("--out", type=Path, default=Path("results/rl"))
+    args = p.parse_args(argv)
+    demos = dict(item.split("=", 1) for item in args.demos)
+    args.out.mkdir(parents=True, exist_ok=True)
+    cells, skipped = [], []
+    for env_id in args.envs:
+        for variant in args.variants:
+            algo, needs_demos = VARIANTS[variant]
+            if needs_demos and env_id not in demos:
+                skipped.append(f"{env_id} {variant} (no --demos dataset for {env_id})")
+                continue
+            steps = cell_budget(algo, env_id, args.budget)
+            for seed in args.seeds:
+                cells.append(run_cell(env_id, variant, seed, steps, args.runs, demos.get(env_id) if needs_demos else None))
+        mine = [c for c in cells if c["env"] == env_id]
+        if mine:
+            draw(env_id, mine, args.out)
+    command = "python -m train.curves " + " ".join(argv if argv is not None else sys.argv[1:])
+    write_table(cells, skipped, args.out, command.strip())
+    print((args.out / "table.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
