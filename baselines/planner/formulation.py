@@ -1,0 +1,486 @@
+"""One NLP for one discrete choice (first swinging hand, graspable per grasp): variables,
+constraints and costs composed as in TOWR, solved by IPOPT with MUMPS.
+
+Choice of formulation (see DESIGN.md, "What is already known about the planner"): a merged event
+timeline of both hands (double support, swing of one hand, double support, ...), each interval a
+duration variable cut into a fixed number of polynomial segments, so every time in the NLP is a
+linear function of the durations and nothing branches on time. See
+:mod:`baselines.planner.variables` for the polynomials. Eq. 6 is exact for the CoM and the
+angular momentum (closed-form integrals of the force polynomials); the attitude is collocated
+(Hermite-Simpson) at ceil(h / sample_dt_s) points per segment, where Eq. 13 (box) and Eq. 20
+(safety distance) are imposed too. Forces are limited on their Bezier control points, so the
+friction pyramid holds for every t. The NLP is written in CasADi MX with one mapped SX segment
+function and expanded to SX for IPOPT with the exact Hessian.
+
+Limits of this formulation (by design, documented):
+- swings never overlap (no flight phase) and alternate between hands; the event order is the
+  discrete choice, not an NLP variable. A task that needs a flight (e.g. surface with N = 2:
+  one step per hand over 0.6 m) is out of reach;
+- the last phase of each hand is a grasp (Eq. 7 ends with a swing; we end holding, so the robot
+  is held at rest at the goal); each hand holds N grasps, the first one where it starts, and
+  both hands must start holding;
+- the swinging arm's own reaction on the torso is ignored and M_I and the CoM offset are those of
+  the nominal arm pose (Eq. 6, as the paper);
+- Eq. 9 gets three small regularisers (force rate, all force axes, angular momentum) and a swing
+  lift cost: see PlannerParameters for each weight and why.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from eva_gym.robot import RobotInfo, rpy_to_matrix
+from eva_gym.scenario import Scenario
+
+from . import constraints as C
+from .costs import GAUSS_S, GAUSS_W, SWING_LIFT_WEIGHT, eq9_integrand
+from .parameters import PlannerParameters
+from .variables import HANDS, Timeline, euler_rates, rot_matrix, swing_shape, torso_linear_at
+
+
+@dataclass
+class Candidate:
+    """A discrete choice the NLP does not make: swing order and graspable id per grasp."""
+
+    first_hand: str
+    rails: dict
+    """Per hand, a tuple of N graspable ids (grasp 0 is where the hand starts)."""
+    seed_points: dict
+    """Per hand, N seed grasp points in the world frame, m."""
+    score: float = 0.0
+    event_order: str = "alternate"
+
+    def describe(self) -> str:
+        return f"{self.event_order} first={self.first_hand} " + " ".join(f"{h}={list(self.rails[h])}" for h in HANDS)
+
+
+def min_jerk(t, T):
+    """Min-jerk blend and its first two time derivatives on [0, T]."""
+    s = np.clip(t / T, 0.0, 1.0)
+    return (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5,
+            (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / T,
+            (60 * s - 180 * s ** 2 + 120 * s ** 3) / T ** 2)
+
+
+@dataclass
+class Boundary:
+    """Start and goal CoM positions and attitudes, and where each hand starts."""
+
+    r0_W: np.ndarray
+    rg_W: np.ndarray
+    th0: np.ndarray
+    thg: np.ndarray
+    p_start_W: dict
+
+    @staticmethod
+    def of(scenario: Scenario, robot: RobotInfo) -> "Boundary":
+        """Scenario poses are the torso origin; Eq. 6's r is the system CoM: r = o + R c."""
+        o0 = robot.torso_position_W(scenario.start, scenario.surface)
+        og = robot.torso_position_W(scenario.goal, scenario.surface)
+        R0, Rg = rpy_to_matrix(scenario.start.rpy), rpy_to_matrix(scenario.goal.rpy)
+        return Boundary(o0 + R0 @ robot.com_offset_B, og + Rg @ robot.com_offset_B,
+                        np.array(scenario.start.rpy, float), np.array(scenario.goal.rpy, float),
+                        {h: o0 + R0 @ robot.p_bar_B[h] for h in HANDS})
+
+
+def seed_durations(tl: Timeline, T: float, prm: PlannerParameters) -> np.ndarray:
+    """Initial interval durations: equal shares, swings clipped to their bounds."""
+    kinds = np.array([iv.kind for iv in tl.intervals])
+    n_sw, n_ds = int((kinds == "swing").sum()), int((kinds == "double").sum())
+    if n_sw == 0:
+        return np.array([T])
+    sw = float(np.clip(T / len(kinds), prm.swing_min_s, prm.swing_max_s))
+    if T - n_sw * sw < n_ds * prm.double_support_min_s * 1.5:
+        sw = max(prm.swing_min_s, (T - n_ds * prm.double_support_min_s * 1.5) / n_sw)
+    ds = (T - n_sw * sw) / n_ds
+    return np.where(kinds == "swing", sw, ds).astype(float)
+
+
+class _Nlp:
+    """Flat variable and constraint bookkeeping with names (for diagnosing a failed solve)."""
+
+    def __init__(self):
+        self.x, self.lbx, self.ubx, self.x0 = [], [], [], []
+        self.g, self.lbg, self.ubg, self.gname = [], [], [], []
+        self.slices = {}
+        self._n = 0
+
+    def var(self, name, n, lb, ub, x0):
+        v = ca.MX.sym(name, n)
+        self.x.append(v)
+        self.lbx.append(np.broadcast_to(np.asarray(lb, float), (n,)).copy())
+        self.ubx.append(np.broadcast_to(np.asarray(ub, float), (n,)).copy())
+        self.x0.append(np.broadcast_to(np.asarray(x0, float), (n,)).copy())
+        self.slices[name] = slice(self._n, self._n + n)
+        self._n += n
+        return v
+
+    def con(self, name, expr, lb, ub):
+        expr = ca.vec(ca.MX(expr)) if not isinstance(expr, ca.MX) else ca.vec(expr)
+        n = expr.shape[0]
+        if n == 0:
+            return
+        self.g.append(expr)
+        self.lbg.append(np.broadcast_to(np.asarray(lb, float), (n,)).copy())
+        self.ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).copy())
+        self.gname += [name] * n
+
+
+@dataclass
+class Solution:
+    """Numbers out of one NLP solve (see Plan.from_solution for the object users get)."""
+
+    success: bool
+    status: str
+    iterations: int
+    solve_time_s: float
+    build_time_s: float
+    cost: float
+    n_variables: int
+    n_constraints: int
+    values: dict = field(default_factory=dict)
+    worst_constraint: str = ""
+
+
+def _sparse(a) -> ca.DM:
+    """A numeric matrix with its structural zeros dropped: a dense DM would make CasADi believe
+    every output depends on every input, and IPOPT's KKT matrix fill in."""
+    return ca.sparsify(ca.DM(np.asarray(a, float)))
+
+
+def _segment_function(mass: float, M: np.ndarray, wf, wv, substeps: int, f_reg: float, l_reg: float) -> ca.Function:
+    """Eq. 6 over one sub-segment and its Eq. 9 cost.
+
+    Linear part: closed form (exact). Rotational part as angular momentum about the CoM,
+    L' = sum (p_i - r) x f_i, integrated exactly by 5-point Gauss quadrature (the integrand is a
+    degree-8 polynomial); the attitude then follows theta' = E(theta)^-1 R M_I^-1 R^T L with one
+    Hermite-Simpson step per sample interval, each between its own theta variables (no nested
+    stages, so the exact Hessian stays cheap). Contact flags c (2) switch each hand's force on or off.
+    """
+    from .variables import hermite_weights, momentum_basis
+
+    x0, x1 = ca.SX.sym("x0", 9), ca.SX.sym("x1", 9)      # (r, v, L) at the segment's ends
+    fl, fr = ca.SX.sym("fl", 12), ca.SX.sym("fr", 12)   # (F0, D0, F1, D1) per hand
+    pl, pr = ca.SX.sym("pl", 3), ca.SX.sym("pr", 3)
+    h, c = ca.SX.sym("h"), ca.SX.sym("c", 2)
+    TH = ca.SX.sym("th", 3, substeps + 1)               # attitude at the sample boundaries
+    Minv = ca.DM(np.linalg.inv(M))
+    hands = [(fl, pl, c[0]), (fr, pr, c[1])]
+
+    def force(fv, s):
+        w = hermite_weights(s)
+        return w[0] * fv[0:3] + w[1] * h * fv[3:6] + w[2] * fv[6:9] + w[3] * h * fv[9:12]
+
+    def linear(s):
+        fs = [ci * fv for fv, _, ci in hands]
+        tot = fs[0] + fs[1]
+        return torso_linear_at(x0[0:3], x0[3:6], tot[0:3], tot[3:6], tot[6:9], tot[9:12], h, s, mass)
+
+    # Exact torque integral (see variables.momentum_basis): 18 cross products per segment.
+    e = {id(fv): [fv[0:3], h * fv[3:6], fv[6:9], h * fv[9:12]] for fv, _, _ in hands}
+    csum = [sum(ci * e[id(fv)][a] for fv, _, ci in hands) for a in range(4)]
+    A = [sum(ci * ca.cross(p - x0[0:3], e[id(fv)][a]) for fv, p, ci in hands) for a in range(4)]
+    B = [-ca.cross(h * x0[3:6], csum[a]) for a in range(4)]
+    Cab = {(a, b): -(h * h / mass) * ca.cross(csum[b], csum[a]) for a in range(4) for b in range(a + 1, 4)}
+
+    def momentum(s):
+        if s == 0.0:
+            return x0[6:9]
+        al, be, ga = momentum_basis(s)
+        acc = sum(float(al[a]) * A[a] + float(be[a]) * B[a] for a in range(4))
+        acc = acc + sum(float(ga[k]) * Cab[k] for k in Cab)
+        return x0[6:9] + h * acc
+
+    def thdot(th, L):
+        R = rot_matrix(th, ca)
+        return euler_rates(th, ca.mtimes(R, ca.mtimes(Minv, ca.mtimes(R.T, L))), ca)
+
+    r1, v1 = linear(1.0)
+    defects = [x1[0:3] - r1, x1[3:6] - v1, x1[6:9] - momentum(1.0)]
+    r_sub = []
+    hs = h / substeps
+    # Hermite-Simpson collocation of the attitude between consecutive sample boundaries
+    # (4th order like RK4, but no nested stages: a much smaller exact Hessian).
+    g_col = [thdot(TH[:, i], momentum(i / substeps)) for i in range(substeps + 1)]
+    for i in range(substeps):
+        s0, s1 = i / substeps, (i + 1) / substeps
+        th_m = 0.5 * (TH[:, i] + TH[:, i + 1]) + hs / 8 * (g_col[i] - g_col[i + 1])
+        g_m = thdot(th_m, momentum(0.5 * (s0 + s1)))
+        defects.append(TH[:, i + 1] - TH[:, i] - hs / 6 * (g_col[i] + 4 * g_m + g_col[i + 1]))
+        if i < substeps - 1:
+            r_sub.append(linear(s1)[0])
+    J = 0
+    for s, wq in zip(GAUSS_S, GAUSS_W):
+        _, vs = linear(s)
+        fs = [ci * force(fv, s) for fv, _, ci in hands]
+        J = J + h * wq * (eq9_integrand(fs, vs, wf, wv) + f_reg * sum(ca.sumsqr(f) for f in fs)
+                          + l_reg * ca.sumsqr(momentum(float(s))))
+    r_sub = ca.horzcat(*r_sub) if r_sub else ca.SX(3, 0)
+    return ca.Function("segment", [x0, x1, fl, fr, pl, pr, h, c, TH], [ca.vertcat(*defects), J, r_sub])
+
+
+def _box_function(com_offset_B, p_bar_B) -> ca.Function:
+    th, r, p = ca.SX.sym("th", 3), ca.SX.sym("r", 3), ca.SX.sym("p", 3)
+    return ca.Function("box", [th, r, p], [C.box_residual(th, r, p, com_offset_B, p_bar_B)])
+
+
+class Formulation:
+    """Builds the NLP of one candidate; :meth:`solve` runs IPOPT and returns a Solution."""
+
+    def __init__(self, scenario: Scenario, robot: RobotInfo, prm: PlannerParameters,
+                 cand: Candidate, grasp_sites: dict):
+        import time
+
+        t_build = time.perf_counter()
+        self.sc, self.robot, self.prm, self.cand = scenario, robot, prm, cand
+        self.sites = grasp_sites
+        T, N = scenario.duration, scenario.grasps_per_hand
+        self.tl = tl = Timeline.build(N, cand.first_hand, prm.segments_per_interval, cand.event_order)
+        self.bnd = bnd = Boundary.of(scenario, robot)
+        m = robot.total_mass_kg
+        eps = robot.workspace_half_extent_m
+        nlp = self.nlp = _Nlp()
+        n_seg, n_nodes = tl.n_segments, tl.n_segments + 1
+        segs = list(tl.segments())
+        seg_k = np.array([k for _, k, _ in segs])
+        seg_m = np.array([mm for _, _, mm in segs])
+        seg_n = np.array([tl.intervals[k].n_sub for k in seg_k])
+
+        # ---------------------------------------------------------------- seeds
+        dT0 = seed_durations(tl, T, prm)
+        t_nodes0 = np.concatenate([[0.0], np.cumsum(dT0[seg_k] / seg_n)])
+        b, bd, bdd = min_jerk(t_nodes0, T)
+        dr, dth = bnd.rg_W - bnd.r0_W, bnd.thg - bnd.th0
+        r_seed = bnd.r0_W[None] + b[:, None] * dr[None]
+        a_seed = bdd[:, None] * dr[None]
+        X0 = np.hstack([r_seed, bd[:, None] * dr[None], np.zeros((n_nodes, 3))])
+
+        # ---------------------------------------------------------------- variables
+        kinds = [iv.kind for iv in tl.intervals]
+        n_sub = np.array([iv.n_sub for iv in tl.intervals])
+        single = {k0 for _, _, k0, k1 in tl.swings() if k0 == k1}
+        lb_dT = np.array([prm.swing_min_s if k in single else prm.double_support_min_s for k in range(len(kinds))])
+        h0 = dT0 / n_sub
+        substeps = max(2, int(np.ceil(h0.max() / prm.sample_dt_s - 1e-9)))
+        self.substeps = substeps
+        ub_dT = np.minimum(np.array([prm.swing_max_s if kd == "swing" else T for kd in kinds]),
+                           n_sub * substeps * 2.0 * prm.sample_dt_s)
+        dT = nlp.var("dT", tl.n_intervals, lb_dT, np.maximum(ub_dT, lb_dT), dT0)
+        lbX = np.full((n_nodes, 9), -np.inf)
+        ubX = np.full((n_nodes, 9), np.inf)
+        for node, r in ((0, bnd.r0_W), (n_nodes - 1, bnd.rg_W)):
+            fixed = np.concatenate([r, np.zeros(6)])
+            lbX[node], ubX[node], X0[node] = fixed, fixed, fixed  # at rest at both ends (bounds: IPOPT drops them)
+        X = ca.reshape(nlp.var("X", 9 * n_nodes, lbX.ravel(), ubX.ravel(), X0.ravel()), 9, n_nodes)
+        n_th = n_seg * substeps + 1
+        t_th0 = np.interp(np.arange(n_th) / substeps, np.arange(n_nodes), t_nodes0)
+        b_th = min_jerk(t_th0, T)[0]
+        TH0 = bnd.th0[None] + b_th[:, None] * dth[None]
+        lbT, ubT = np.full((n_th, 3), -np.inf), np.full((n_th, 3), np.inf)
+        lbT[0], ubT[0], lbT[-1], ubT[-1] = bnd.th0, bnd.th0, bnd.thg, bnd.thg
+        TH = ca.reshape(nlp.var("TH", 3 * n_th, lbT.ravel(), ubT.ravel(), TH0.ravel()), 3, n_th)
+        self.TH = TH
+
+        self.F, self.D, self.free = {}, {}, {}
+        contact = {h: np.array([tl.in_contact(k, h) for k in seg_k], dtype=float) for h in HANDS}
+        n_contact = np.concatenate([contact["left"] + contact["right"], [2.0]])
+        for h in HANDS:
+            free = tl.node_force_free(h, prm.force_zero_at_transitions)
+            f_seed = (m * a_seed / np.maximum(n_contact, 1)[:, None]) * free[:, None]
+            bound = (np.where(free[:, None], np.inf, 0.0) * np.ones((1, 3))).ravel()
+            self.F[h] = ca.reshape(nlp.var(f"F_{h}", 3 * n_nodes, -bound, bound, f_seed.ravel()), 3, n_nodes)
+            self.D[h] = ca.reshape(nlp.var(f"D_{h}", 3 * n_nodes, -bound, bound, 0.0), 3, n_nodes)
+            self.free[h] = free
+
+        # Grasp points: grasp 0 is fixed where the hand starts; the others slide on their graspable.
+        self.P = {h: [] for h in HANDS}
+        for h in HANDS:
+            for j, gid in enumerate(cand.rails[h]):
+                g = grasp_sites[gid]
+                if j == 0:
+                    self.P[h].append(ca.MX(ca.DM(bnd.p_start_W[h])))
+                    continue
+                seed = cand.seed_points[h][j]
+                if g.is_rail:
+                    s0, _ = g.project(seed, prm.rail_end_margin_m)
+                    lo, hi = prm.rail_end_margin_m, max(prm.rail_end_margin_m, g.length_m - prm.rail_end_margin_m)
+                    sv = nlp.var(f"s_{h}_{j}", 1, lo, hi, s0)
+                    self.P[h].append(ca.DM(g.a_W) + sv * ca.DM(g.axis_W))
+                else:
+                    sv = nlp.var(f"xy_{h}_{j}", 2, -np.inf, np.inf, seed[:2])
+                    self.P[h].append(C.surface_point(scenario, sv))
+        Pmat = {h: ca.horzcat(*self.P[h]) for h in HANDS}
+
+        n_W = scenario.surface.normal_at()
+        swings = tl.swings()
+        self.lift = {}
+        lift_col = {}
+        for q, (hand, gfrom, k0, k1) in enumerate(swings):
+            lv = nlp.var(f"lift_{k0}", 3, -prm.swing_lift_max_m, prm.swing_lift_max_m,
+                         n_W * 0.5 * (prm.swing_lift_min_m + prm.swing_lift_max_m))
+            self.lift[k0] = lv
+            lift_col[k0] = q
+            dur = ca.sum1(dT[k0:k1 + 1])
+            step = self.P[hand][gfrom + 1] - self.P[hand][gfrom]
+            nlp.con("swing_speed", ca.sumsqr(step) - (prm.swing_speed_max_mps * dur / 1.5) ** 2, -np.inf, 0.0)
+            if k1 > k0:
+                nlp.con("swing_duration", dur, prm.swing_min_s, prm.swing_max_s)
+        Lmat = ca.horzcat(*[self.lift[k0] for _, _, k0, _ in swings]) if swings else ca.MX.zeros(3, 1)
+        if swings:
+            nlp.con("swing_lift", ca.mtimes(ca.DM(n_W).T, Lmat), prm.swing_lift_min_m, prm.swing_lift_max_m)
+
+        # ---------------------------------------------------------------- hand positions
+        def hand_pos(h, ks, s_int):
+            """Hand positions at samples (interval k, fraction s of it): a linear map of the grasp
+            points and lifts where the swing is one interval; a smooth function of the durations
+            where a swing spans several (the 'overlap' order's flights)."""
+            n = len(ks)
+            Wg, Wl = np.zeros((N, n)), np.zeros((max(1, len(swings)), n))
+            extra_cols, extra = [], []
+            for i, (k, s) in enumerate(zip(ks, s_int)):
+                gi = tl.intervals[k].grasp_index[h]
+                if tl.in_contact(k, h):
+                    Wg[gi, i] = 1.0
+                    continue
+                k0, k1 = tl.swing_of(k, h)
+                if k0 == k1:
+                    wa, wl = swing_shape(s)
+                    Wg[gi, i], Wg[gi + 1, i] = 1.0 - wa, wa
+                    Wl[lift_col[k0], i] = wl
+                    continue
+                sv = (ca.sum1(dT[k0:k]) + s * dT[k]) / ca.sum1(dT[k0:k1 + 1]) if k > k0 else s * dT[k] / ca.sum1(dT[k0:k1 + 1])
+                wa, wl = 3 * sv ** 2 - 2 * sv ** 3, 16 * sv ** 2 * (1 - sv) ** 2
+                pa, pb = self.P[h][gi], self.P[h][gi + 1]
+                extra.append(pa + (pb - pa) * wa + wl * self.lift[k0])
+                extra_cols.append(i)
+            out = ca.mtimes(Pmat[h], _sparse(Wg)) + ca.mtimes(Lmat, _sparse(Wl))
+            if extra:
+                E = np.zeros((len(extra), n))
+                E[np.arange(len(extra)), extra_cols] = 1.0
+                out = out + ca.mtimes(ca.horzcat(*extra), _sparse(E))
+            return out
+
+        # ---------------------------------------------------------------- timing
+        nlp.con("duration", ca.sum1(dT) - T, 0.0, 0.0)
+        Ssel = np.zeros((n_seg, tl.n_intervals))
+        Ssel[np.arange(n_seg), seg_k] = 1.0 / seg_n
+        hseg = ca.mtimes(_sparse(Ssel), dT).T          # 1 x n_seg
+        self.seg_h = hseg
+
+        # ---------------------------------------------------------------- dynamics (Eq. 6) + cost (Eq. 9)
+        seg_fun = _segment_function(m, robot.inertia_nominal_B, scenario.weights.force, scenario.weights.torso_velocity,
+                                    substeps, prm.force_regularization_weight,
+                                    prm.angular_momentum_weight)
+        fpack = {h: ca.vertcat(self.F[h][:, :-1], self.D[h][:, :-1], self.F[h][:, 1:], self.D[h][:, 1:]) for h in HANDS}
+        pseg = {h: hand_pos(h, seg_k, (seg_m + 0.5) / seg_n) for h in HANDS}   # contact hands: their grasp point
+        cflags = ca.DM(np.vstack([contact["left"], contact["right"]]))
+        fmap = seg_fun.map(n_seg)
+        TH_seg = ca.horzcat(*[TH[:, j * substeps:(j + 1) * substeps + 1] for j in range(n_seg)])
+        defect, Jseg, r_sub = fmap(X[:, :-1], X[:, 1:], fpack["left"], fpack["right"],
+                                   pseg["left"], pseg["right"], hseg, cflags, TH_seg)
+        nlp.con("dyn", defect, 0.0, 0.0)
+
+        # ---------------------------------------------------------------- kinematics (Eq. 13, 20)
+        # Interior RK4 step boundaries of every segment, in segment-major order.
+        sub_seg = np.repeat(np.arange(n_seg), substeps - 1)
+        sub_s = np.tile(np.arange(1, substeps) / substeps, n_seg)
+        n_sub_pts = len(sub_seg)
+        # Attitude samples: every node and every interior RK4 boundary (TH's columns, in order).
+        th_seg = np.concatenate([np.repeat(np.arange(n_seg), substeps), [n_seg - 1]])
+        th_s = np.concatenate([np.tile(np.arange(substeps) / substeps, n_seg), [1.0]])
+        is_node = np.concatenate([np.tile(np.arange(substeps) == 0, n_seg), [True]])
+        node_cols = np.nonzero(is_node)[0].tolist()
+        sub_cols = np.nonzero(~is_node)[0].tolist()
+        # r at the attitude samples: nodes from X, interior points from the segment function.
+        order = np.argsort(np.concatenate([node_cols, sub_cols]), kind="stable")
+        r_cat = ca.horzcat(X[0:3, :], r_sub) if len(sub_cols) else X[0:3, :]
+        r_all = r_cat[:, order.tolist()]
+        for h in HANDS:
+            box = _box_function(robot.com_offset_B, robot.p_bar_B[h])
+            p_all = hand_pos(h, seg_k[th_seg], (seg_m[th_seg] + th_s) / seg_n[th_seg])
+            res = box.map(n_th)(TH, r_all, p_all)
+            nlp.con(f"box_{h}", res, np.tile(-eps + prm.box_margin_m, n_th), np.tile(eps - prm.box_margin_m, n_th))
+        sf = scenario.surface
+        clear = r_all[2, :] - sf.height - sf.slope[0] * r_all[0, :] - sf.slope[1] * r_all[1, :]
+        nlp.con("safety_distance", clear, robot.safety_distance_m + prm.safety_margin_m, np.inf)
+
+        # ---------------------------------------------------------------- force limits (Eq. 18)
+        if prm.contact_model != "none":
+            for h in HANDS:
+                P1 = self.F[h][:, :-1] + ca.repmat(hseg, 3, 1) * self.D[h][:, :-1] / 3
+                P2 = self.F[h][:, 1:] - ca.repmat(hseg, 3, 1) * self.D[h][:, 1:] / 3
+                gidx = np.array([tl.intervals[k].grasp_index[h] for k in seg_k])
+                for j, gid in enumerate(cand.rails[h]):
+                    cols = np.nonzero((contact[h] > 0) & (gidx == j))[0]
+                    if len(cols) == 0:
+                        continue
+                    A, bb = C.force_limit_rows(prm.contact_model, prm.mu, robot.grip_force_limit_N,
+                                               C.contact_frame(scenario, grasp_sites[gid]))
+                    nodes = sorted({int(n) for n in np.concatenate([cols, cols + 1]) if self.free[h][n]})
+                    pts = ca.horzcat(P1[:, cols.tolist()], P2[:, cols.tolist()])
+                    if nodes:
+                        pts = ca.horzcat(pts, self.F[h][:, nodes])
+                    g = ca.mtimes(_sparse(A), pts)
+                    nlp.con(f"force_limit_{h}", g, -np.inf, np.tile(bb[:, None], (1, g.shape[1])).ravel(order="F"))
+
+        # ---------------------------------------------------------------- cost
+        J = ca.sum2(Jseg)
+        for lv in self.lift.values():
+            J = J + SWING_LIFT_WEIGHT * ca.sumsqr(lv)
+        if prm.force_rate_weight > 0:
+            for h in HANDS:
+                J = J + prm.force_rate_weight * ca.sum1(ca.sum2(ca.repmat(hseg, 3, 1) * self.D[h][:, :-1] ** 2))
+        self.J, self.X, self.dT = J, X, dT
+        self.build_time_s = time.perf_counter() - t_build
+
+    # ------------------------------------------------------------------ solve
+    def solve(self) -> Solution:
+        import time
+
+        nlp, prm = self.nlp, self.prm
+        x = ca.vertcat(*nlp.x)
+        g = ca.vertcat(*nlp.g)
+        opts = {
+            "ipopt.max_cpu_time": float(prm.max_cpu_time_s),
+            "ipopt.max_iter": int(prm.max_iter),
+            "ipopt.tol": float(prm.tol),
+            "ipopt.acceptable_tol": float(prm.acceptable_tol),
+            "ipopt.print_level": int(prm.print_level),
+            "ipopt.linear_solver": "mumps",
+            "ipopt.sb": "yes",
+            "ipopt.hessian_approximation": prm.hessian,
+            "expand": True,
+            "print_time": False,
+        }
+        t0 = time.perf_counter()
+        solver = ca.nlpsol("planner", "ipopt", {"x": x, "f": self.J, "g": g}, opts)
+        build2 = time.perf_counter() - t0
+        lbx, ubx, x0 = (np.concatenate(a) for a in (nlp.lbx, nlp.ubx, nlp.x0))
+        lbg, ubg = np.concatenate(nlp.lbg), np.concatenate(nlp.ubg)
+        t1 = time.perf_counter()
+        try:
+            res = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        except RuntimeError as e:  # IPOPT raised (e.g. NaN in a function evaluation)
+            return Solution(False, f"solver error: {e}", 0, time.perf_counter() - t1, self.build_time_s + build2,
+                            float("nan"), x.shape[0], g.shape[0])
+        t_solve = time.perf_counter() - t1
+        st = solver.stats()
+        xv = np.asarray(res["x"]).ravel()
+        gv = np.asarray(res["g"]).ravel()
+        viol = np.maximum(lbg - gv, gv - ubg)
+        worst = int(np.argmax(viol)) if len(viol) else 0
+        values = {name: xv[s] for name, s in nlp.slices.items()}
+        return Solution(
+            success=bool(st.get("success", False)),
+            status=str(st.get("return_status", "unknown")),
+            iterations=int(st.get("iter_count", 0)),
+            solve_time_s=t_solve,
+            build_time_s=self.build_time_s + build2,
+            cost=float(res["f"]),
+            n_variables=int(x.shape[0]),
+            n_constraints=int(g.shape[0]),
+            values=values,
+            worst_constraint=f"{nlp.gname[worst]} ({viol[worst]:.3g})" if len(viol) else "",
+        )

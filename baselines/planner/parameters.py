@@ -1,0 +1,159 @@
+"""Every tuning knob of the phase-based planner, in one documented object (TOWR's Parameters).
+
+Robot constants (mass, M_I, p_bar, epsilon, safety distance, grip limit) are *not* here: they
+come from :func:`eva_gym.robot.robot_info`. What is here are the modelling choices the paper
+leaves open, each with its trade-off.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+CONTACT_MODELS = ("pyramid", "grip", "none")
+FIRST_HANDS = ("auto", "left", "right")
+HESSIANS = ("limited-memory", "exact")
+EVENT_ORDERS = ("alternate", "overlap")
+
+
+class PlannerParameterError(ValueError):
+    """A planner parameter is out of range; the message names the field and the allowed values."""
+
+
+@dataclass(frozen=True)
+class PlannerParameters:
+    """Formulation and solver settings of :func:`baselines.planner.solve.plan_scenario`."""
+
+    segments_per_interval: int = 2
+    """Polynomial pieces (cubic force Hermite segments) per event interval. The paper uses three
+    cubics per phase; a hand's phase here spans one to three intervals, so 2 gives 2-6 pieces."""
+    sample_dt_s: float = 0.1
+    """Target spacing of the dynamics and constraint samples (the paper checks every 0.1 s). Each
+    segment is integrated with ceil(initial segment duration / sample_dt_s) RK4 steps (at least
+    2), and Eq. 13 and Eq. 20 are imposed at every step boundary. A segment may stretch to twice
+    its initial sample spacing, no more: longer segments let the optimizer hide torque between
+    RK4 stages, which the dense 1 ms re-integration then exposes as attitude drift."""
+    force_rate_weight: float = 1e-3
+    """Weight on the integral of |df/dt|^2 (N^2/s), added to Eq. 9 as a regulariser: it removes
+    the flat directions in the force rates (fewer IPOPT iterations) and keeps the force smooth
+    between samples. Small against Eq. 9's force term at the paper's weights."""
+    force_regularization_weight: float = 1e-3
+    """Weight on |f|^2 for every axis (added to Eq. 9): with the paper's weights sigma_i3 = 0 the
+    normal force is otherwise free, and the optimizer parks large opposing normal forces in the
+    friction budget."""
+
+    contact_model: str = "pyramid"
+    """'pyramid': Eq. 18's linearised friction pyramid about the surface normal, made two-sided by
+    the gripper's clamp (the jaws can pull up to RobotInfo.grip_force_limit_N along -n, and the
+    clamp adds that much normal load to the friction budget); 'grip': each world component of
+    the contact force bounded by grip_force_limit_N / sqrt(3), i.e. a box inside the latch's slip
+    sphere |f| <= grip_force_limit_N; 'none': no force limit. Forces are cubic Bezier pieces, so
+    these linear limits on control points hold for every t (convex hull), not only at samples."""
+    mu: float = 0.5
+    """Static friction coefficient for 'pyramid'. 0.5 is the low end of rubber-pad-on-metal
+    Coulomb coefficients: a conservative choice for a gripper pad on an anodised rail."""
+    force_zero_at_transitions: bool = True
+    """Contact force and its rate are zero when a grasp starts and ends: the torso acceleration
+    is then C1 and a tracking controller never sees a force step. Costs some force capacity in
+    short double-support intervals."""
+
+    double_support_min_s: float = 0.1
+    """Lower bound on every interval in which both hands hold (may be near zero: the paper lets
+    phases overlap freely; a small floor keeps the sub-segments from degenerating)."""
+    swing_min_s: float = 0.25
+    """Floor on a swing's duration. With free durations and nothing else costing a swing,
+    swings collapse to their bound (DESIGN.md), so the real bound is swing_speed_max_mps."""
+    swing_speed_max_mps: float = 0.6
+    """What an arm can do: the swing's peak hand speed (1.5 |p_b - p_a| / dT for the smooth
+    step) is at most this, so a long swing takes proportionally longer."""
+    angular_momentum_weight: float = 0.1
+    """Weight on the integral of |L|^2 ((N m s)^2 s), added to Eq. 9: the paper's cost leaves the
+    torso's rotation free, and without this the plan rolls and pitches by +-0.3 rad on
+    along_rail to save a little force."""
+    swing_max_s: float = 3.0
+    """Upper bound on a swing."""
+    swing_lift_min_m: float = 0.03
+    """Minimum height of the swing's mid-point above the straight chord (clears the rail)."""
+    swing_lift_max_m: float = 0.08
+    """Maximum lift, and the bound on the lateral bulge of a swing."""
+    rail_end_margin_m: float = 0.03
+    """Grasp points stay this far from a rail's ends."""
+    box_margin_m: float = 0.01
+    """Eq. 13's box is shrunk by this much at the samples so that it holds between them too."""
+
+    safety_margin_m: float = 0.005
+    """Eq. 20's safety distance is raised by this much at the samples (holds between them too)."""
+
+    first_hand: str = "auto"
+    """Which hand swings first. Swings alternate between hands (merged event timeline, no two
+    swings overlapping). 'auto' tries both orders as part of the discrete grasp-sequence search."""
+    event_orders: tuple = ("alternate",)
+    """Event orders the search may use, in order of preference: 'alternate' (a hand always
+    holds) and/or 'overlap' (flights: the second hand leaves before the first lands). 'overlap'
+    is implemented but off by default: on surface with N = 2 (which needs a flight) IPOPT
+    reported Infeasible_Problem_Detected from our seed, so it only added solve time."""
+    max_candidates: int = 4
+    """How many ranked (first hand, rail sequence) candidates the search may solve."""
+    stop_at_first_success: bool = True
+    """Stop the discrete search at the first candidate IPOPT solves. False solves every
+    candidate (up to max_candidates) and keeps the one with the lowest Eq. 9 cost."""
+
+    hessian: str = "exact"
+    """'exact' (CasADi's exact Hessian of the Lagrangian: ~100-200 IPOPT iterations, but several
+    seconds to build symbolically) or 'limited-memory' (L-BFGS: quick to build, cheaper
+    iterations, but it did not converge on along_rail within 500 iterations)."""
+    max_cpu_time_s: float = 60.0
+    """IPOPT max_cpu_time per NLP solve: an infeasible task ends with a reason within this."""
+    max_iter: int = 500
+    tol: float = 1e-6
+    acceptable_tol: float = 1e-4
+    print_level: int = 0
+    """IPOPT print level (0 silent, 5 the usual log)."""
+    check_dt_s: float = 0.001
+    """Dense verification step on the returned polynomials (the issue asks for 1 ms)."""
+    violation_tol: float = 1e-3
+    """A plan counts as a success only if every densely checked violation is below this
+    (m, N, rad or s depending on the constraint; see Plan.violations)."""
+
+    def __post_init__(self) -> None:
+        def pos(name):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and v > 0):
+                raise PlannerParameterError(f"PlannerParameters.{name}: must be a positive number, got {v!r}")
+
+        for name in ("sample_dt_s", "swing_min_s", "swing_speed_max_mps", "swing_max_s", "max_cpu_time_s", "tol",
+                     "acceptable_tol", "check_dt_s", "violation_tol", "double_support_min_s"):
+            pos(name)
+        for name in ("mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "rail_end_margin_m", "box_margin_m", "safety_margin_m"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and v >= 0):
+                raise PlannerParameterError(f"PlannerParameters.{name}: must be a number >= 0, got {v!r}")
+        for name in ("segments_per_interval", "max_candidates", "max_iter"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
+                raise PlannerParameterError(f"PlannerParameters.{name}: must be an integer >= 1, got {v!r}")
+        if self.contact_model not in CONTACT_MODELS:
+            raise PlannerParameterError(
+                f"PlannerParameters.contact_model: {self.contact_model!r}; allowed: {', '.join(CONTACT_MODELS)}")
+        if self.hessian not in HESSIANS:
+            raise PlannerParameterError(f"PlannerParameters.hessian: {self.hessian!r}; allowed: {', '.join(HESSIANS)}")
+        if self.first_hand not in FIRST_HANDS:
+            raise PlannerParameterError(
+                f"PlannerParameters.first_hand: {self.first_hand!r}; allowed: {', '.join(FIRST_HANDS)}")
+        orders = tuple(self.event_orders)
+        if not orders or any(o not in EVENT_ORDERS for o in orders):
+            raise PlannerParameterError(f"PlannerParameters.event_orders: {self.event_orders!r}; allowed: {', '.join(EVENT_ORDERS)}")
+        object.__setattr__(self, "event_orders", orders)
+        if self.swing_max_s < self.swing_min_s:
+            raise PlannerParameterError("PlannerParameters.swing_max_s: must be >= swing_min_s")
+        if self.swing_lift_max_m < self.swing_lift_min_m:
+            raise PlannerParameterError("PlannerParameters.swing_lift_max_m: must be >= swing_lift_min_m")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @staticmethod
+    def from_dict(d: dict) -> "PlannerParameters":
+        names = {f.name for f in fields(PlannerParameters)}
+        for k in d:
+            if k not in names:
+                raise PlannerParameterError(f"PlannerParameters: unknown field {k!r}; allowed: {', '.join(sorted(names))}")
+        return PlannerParameters(**d)

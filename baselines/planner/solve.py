@@ -1,0 +1,248 @@
+"""Plan a scenario: a discrete search over grasp sequences, an NLP per candidate, dense checks.
+
+Rail choice. The NLP moves each grasp continuously along its graspable (arc length s in
+[margin, L - margin], or (x, y) on a graspable surface) but does not switch graspables: that is
+discrete. The search seeds a timeline (equal intervals, min-jerk torso from start to goal), puts
+each grasp at the nominal hand position p = o(t) + R(t) p_bar at the middle of its grasp phase,
+and lists for every grasp the graspables within reach of that point (distance <= 1.5 |epsilon|).
+The last grasp must also reach the goal's box (distance <= |epsilon|: a necessary condition,
+because the box lies inside that sphere). Sequences are ranked by the summed squared distance of
+the nominal points to their graspables, per hand and for both swing orders when first_hand is
+'auto'; the best max_candidates are solved in rank order (stop at the first success, or keep the
+cheapest by Eq. 9). A task with no candidate, or whose minimum phase durations exceed T, fails at
+once with a reason; otherwise IPOPT's status (bounded by max_cpu_time) is the reason.
+"""
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from eva_gym.robot import RobotInfo, robot_info, rpy_to_matrix
+from eva_gym.scenario import Scenario, load_scenario
+
+from . import constraints as C
+from .formulation import Boundary, Candidate, Formulation, min_jerk, seed_durations
+from .parameters import PlannerParameters
+from .plan import Plan
+from .variables import HANDS, Timeline
+
+START_ON_GRASPABLE_TOL_M = 0.01
+"""A hand that starts holding must be this close to a graspable's axis (or grasp height)."""
+_BEAM = 6
+
+
+@dataclass
+class PlanResult:
+    """What :func:`plan_scenario` returns: never raises for an infeasible task."""
+
+    success: bool
+    reason: str
+    plan: Plan | None = None
+    attempts: list = field(default_factory=list)
+    """Per solved candidate: description, status, iterations, solve_time_s, cost, max_violation."""
+    total_time_s: float = 0.0
+
+    @property
+    def solve_time_s(self) -> float:
+        return float(sum(a["solve_time_s"] for a in self.attempts))
+
+    @property
+    def iterations(self) -> int:
+        return int(sum(a["iterations"] for a in self.attempts))
+
+
+def _nominal_hand(bnd: Boundary, robot: RobotInfo, T: float, t: float, hand: str) -> np.ndarray:
+    b, _, _ = min_jerk(np.array([t]), T)
+    th = bnd.th0 + b[0] * (bnd.thg - bnd.th0)
+    R = rpy_to_matrix(th)
+    r = bnd.r0_W + b[0] * (bnd.rg_W - bnd.r0_W)
+    return r - R @ robot.com_offset_B + R @ robot.p_bar_B[hand]
+
+
+def _distance(g: C.Graspable, p: np.ndarray, sc: Scenario) -> float:
+    if g.is_rail:
+        return g.project(p)[1]
+    return abs(float(p[2] - C.surface_point(sc, p[:2])[2]))
+
+
+def start_graspables(sc: Scenario, robot: RobotInfo, sites: dict) -> tuple[dict, str]:
+    """Graspable id each hand starts on, or ({}, reason)."""
+    bnd = Boundary.of(sc, robot)
+    out = {}
+    for h in HANDS:
+        p = bnd.p_start_W[h]
+        best = min(sites.values(), key=lambda g: _distance(g, p, sc), default=None)
+        if best is None or _distance(best, p, sc) > START_ON_GRASPABLE_TOL_M:
+            return {}, (f"the {h} hand starts at {np.round(p, 3).tolist()} m, not on any graspable "
+                        f"(within {START_ON_GRASPABLE_TOL_M} m)")
+        out[h] = best.gid
+    return out, ""
+
+
+def candidates(sc: Scenario, robot: RobotInfo, prm: PlannerParameters) -> tuple[list[Candidate], str]:
+    """Ranked (first hand, graspable per grasp) candidates, or ([], reason)."""
+    sites = {g.gid: g for g in C.graspables(sc)}
+    start, why = start_graspables(sc, robot, sites)
+    if not start:
+        return [], why
+    bnd = Boundary.of(sc, robot)
+    T, N = sc.duration, sc.grasps_per_hand
+    eps = robot.workspace_half_extent_m
+    reach = 1.5 * float(np.linalg.norm(eps))
+    goal_reach = float(np.linalg.norm(eps))
+    og = robot.torso_position_W(sc.goal, sc.surface)
+    Rg = rpy_to_matrix(sc.goal.rpy)
+    if N == 1:
+        for h in HANDS:
+            res = Rg.T @ (bnd.p_start_W[h] - og) - robot.p_bar_B[h]
+            if np.any(np.abs(res) > eps):
+                return [], (f"grasps_per_hand = 1 leaves the {h} hand where it starts, outside its workspace "
+                            f"box at the goal (Eq. 13 residual {np.round(res, 3).tolist()} m, half extent "
+                            f"{eps.tolist()}): N is too small for this goal")
+        return [Candidate(first_hand=HANDS[0], rails={h: (start[h],) for h in HANDS},
+                          seed_points={h: [bnd.p_start_W[h]] for h in HANDS})], ""
+    firsts = HANDS if prm.first_hand == "auto" else (prm.first_hand,)
+    out = []
+    reasons = []
+    for order, first in itertools.product(prm.event_orders, firsts):
+        tl = Timeline.build(N, first, prm.segments_per_interval, order)
+        dT = seed_durations(tl, T, prm)
+        edges = np.concatenate([[0.0], np.cumsum(dT)])
+        per_hand = {}
+        seeds = {}
+        for h in HANDS:
+            opts, pts = [], []
+            for j in range(1, N):
+                ks = [k for k, iv in enumerate(tl.intervals) if tl.in_contact(k, h) and iv.grasp_index[h] == j]
+                t_mid = 0.5 * (edges[ks[0]] + edges[ks[-1] + 1])
+                p = _nominal_hand(bnd, robot, T, t_mid, h)
+                pts.append(p)
+                lst = [(g.gid, _distance(g, p, sc)) for g in sites.values() if _distance(g, p, sc) <= reach]
+                if j == N - 1:
+                    p_goal = og + Rg @ robot.p_bar_B[h]
+                    lst = [(gid, d) for gid, d in lst if _distance(sites[gid], p_goal, sc) <= goal_reach]
+                if not lst:
+                    reasons.append(f"{h} hand, grasp {j} (first swing: {first}): no graspable within reach of "
+                                   f"{np.round(p, 3).tolist()} m" + (" that also reaches the goal box" if j == N - 1 else ""))
+                    break
+                opts.append(lst)
+            if len(opts) < N - 1:
+                per_hand = None
+                break
+            # Beam over the product: score = summed squared distance (keep the best few).
+            beam = [((start[h],), 0.0)]
+            for lst in opts:
+                beam = sorted(((seq + (gid,), sc_ + d * d) for seq, sc_ in beam for gid, d in lst),
+                              key=lambda x: x[1])[:_BEAM]
+            per_hand[h] = beam
+            seeds[h] = [bnd.p_start_W[h]] + pts
+        if per_hand is None:
+            continue
+        for (sl, scl), (sr, scr) in itertools.product(per_hand["left"], per_hand["right"]):
+            out.append(Candidate(first_hand=first, rails={"left": sl, "right": sr},
+                                 seed_points={h: seeds[h] for h in HANDS}, score=scl + scr, event_order=order))
+    if not out:
+        return [], "no reachable grasp sequence: " + "; ".join(reasons)
+    # Event orders in the order given (a flight only when no alternating plan is found), then score.
+    out.sort(key=lambda c: (prm.event_orders.index(c.event_order), c.score))
+    return out[: prm.max_candidates], ""
+
+
+def _min_duration(sc: Scenario, prm: PlannerParameters) -> float:
+    """Shortest T the phase bounds allow, over the enabled event orders, s."""
+    pairs = sc.grasps_per_hand - 1
+    alternate = pairs * (2 * prm.swing_min_s + 2 * prm.double_support_min_s) + prm.double_support_min_s
+    overlap = pairs * (prm.swing_min_s + 2 * prm.double_support_min_s) + prm.double_support_min_s
+    return min(alternate if o == "alternate" else overlap for o in prm.event_orders)
+
+
+def plan_from_solution(sc: Scenario, prm: PlannerParameters, form: Formulation, sol) -> Plan:
+    """Numbers of one NLP solve -> Plan."""
+    v = sol.values
+    tl = form.tl
+    n_nodes = tl.n_segments + 1
+    pts, ids = {}, {}
+    for h in HANDS:
+        rows = []
+        for j, gid in enumerate(form.cand.rails[h]):
+            g = form.sites[gid]
+            if j == 0:
+                rows.append(np.asarray(form.bnd.p_start_W[h], float))
+            elif g.is_rail:
+                rows.append(g.point(float(v[f"s_{h}_{j}"][0])))
+            else:
+                rows.append(C.surface_point(sc, np.asarray(v[f"xy_{h}_{j}"], float)))
+        pts[h] = np.array(rows)
+        ids[h] = np.array(form.cand.rails[h], dtype=int)
+    lifts = np.zeros((tl.n_intervals, 3))
+    for k in form.lift:
+        lifts[k] = v[f"lift_{k}"]
+    return Plan(
+        scenario=sc, params=prm, timeline=tl, durations_s=np.asarray(v["dT"], float),
+        X=np.asarray(v["X"], float).reshape(n_nodes, 9),
+        TH=np.asarray(v["TH"], float).reshape(-1, 3), substeps=form.substeps,
+        F={h: np.asarray(v[f"F_{h}"], float).reshape(n_nodes, 3) for h in HANDS},
+        D={h: np.asarray(v[f"D_{h}"], float).reshape(n_nodes, 3) for h in HANDS},
+        grasp_points_W=pts, grasp_ids=ids, lifts_W=lifts,
+        status={"solver_status": sol.status, "iterations": sol.iterations, "solve_time_s": sol.solve_time_s,
+                "build_time_s": sol.build_time_s, "nlp_cost": sol.cost, "n_variables": sol.n_variables,
+                "n_constraints": sol.n_constraints, "candidate": form.cand.describe()},
+    )
+
+
+def plan_scenario(scenario, params: PlannerParameters | None = None, robot: RobotInfo | None = None) -> PlanResult:
+    """Plan a scenario (name, path or Scenario). Never raises for an infeasible task."""
+    t0 = time.perf_counter()
+    sc = load_scenario(scenario)
+    prm = params or PlannerParameters()
+    rb = robot or robot_info()
+
+    def fail(reason, attempts=(), plan=None):
+        return PlanResult(False, reason, plan, list(attempts), time.perf_counter() - t0)
+
+    if set(sc.start.grasping) != set(HANDS):
+        return fail(f"start.grasping = {list(sc.start.grasping)}: this planner starts with both hands holding "
+                    f"(allowed: {list(HANDS)}); a free-floating start needs a reach plan, not a crawl plan")
+    t_min = _min_duration(sc, prm)
+    if t_min > sc.duration + 1e-9:
+        return fail(f"duration T = {sc.duration} s is shorter than the {2 * (sc.grasps_per_hand - 1)} swings "
+                    f"(swing_min_s) and double-support minima need ({t_min:.2f} s): T is too short for N = "
+                    f"{sc.grasps_per_hand}")
+    cands, why = candidates(sc, rb, prm)
+    if not cands:
+        return fail(why)
+    sites = {g.gid: g for g in C.graspables(sc)}
+    attempts, best, best_cost, last = [], None, np.inf, None
+    for cand in cands:
+        form = Formulation(sc, rb, prm, cand, sites)
+        sol = form.solve()
+        row = {"candidate": cand.describe(), "status": sol.status, "iterations": sol.iterations,
+               "solve_time_s": sol.solve_time_s, "build_time_s": sol.build_time_s, "cost": sol.cost,
+               "n_variables": sol.n_variables, "n_constraints": sol.n_constraints,
+               "worst_constraint": sol.worst_constraint, "max_violation": None}
+        attempts.append(row)
+        if not sol.values:
+            continue
+        plan = plan_from_solution(sc, prm, form, sol)
+        last = plan
+        if not sol.success:
+            continue
+        viol = plan.violations()
+        worst = max(viol, key=viol.get)
+        row["max_violation"] = viol[worst]
+        plan.status.update({"violations": viol})
+        if viol[worst] > prm.violation_tol:
+            row["status"] += f" but dense check failed: {worst} = {viol[worst]:.3g}"
+            continue
+        if sol.cost < best_cost:
+            best, best_cost = plan, sol.cost
+        if prm.stop_at_first_success:
+            break
+    if best is None:
+        reasons = "; ".join(f"[{a['candidate']}] {a['status']} (worst: {a['worst_constraint']})" for a in attempts)
+        return fail(f"no candidate solved: {reasons}", attempts, last)
+    best.status.update({"success": True, "reason": "", "attempts": attempts})
+    return PlanResult(True, "", best, attempts, time.perf_counter() - t0)

@@ -1,0 +1,212 @@
+"""Phase-based NLP planner (issue 4): formulation pieces, a solved plan checked densely,
+persistence, and infeasible tasks that must fail with a reason, not an exception."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from baselines.planner import constraints as C
+from baselines.planner.parameters import PlannerParameterError, PlannerParameters
+from baselines.planner.plan import Plan
+from baselines.planner.solve import plan_scenario
+from baselines.planner.variables import (HANDS, Timeline, hermite_weights, momentum_basis, momentum_weights,
+                                         torso_linear_at)
+from eva_gym.robot import robot_info, rpy_to_matrix
+from eva_gym.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def consistency_result():
+    res = plan_scenario("consistency")
+    assert res.success, res.reason
+    return res
+
+
+# ----------------------------------------------------------------------------- pieces
+def test_parameters_refuse_bad_values_naming_the_field():
+    with pytest.raises(PlannerParameterError, match="contact_model.*pyramid, grip, none"):
+        PlannerParameters(contact_model="magnet")
+    with pytest.raises(PlannerParameterError, match="swing_min_s"):
+        PlannerParameters(swing_min_s=-1.0)
+    with pytest.raises(PlannerParameterError, match="unknown field 'foo'"):
+        PlannerParameters.from_dict({"foo": 1})
+
+
+def test_timeline_alternates_swings_and_keeps_force_zero_in_swings():
+    tl = Timeline.build(4, "right", 2)
+    kinds = [iv.kind for iv in tl.intervals]
+    assert kinds.count("swing") == 6 and kinds.count("double") == 7
+    swings = [iv.hand for iv in tl.intervals if iv.kind == "swing"]
+    assert swings == ["right", "left"] * 3
+    for h in HANDS:
+        free = tl.node_force_free(h, True)
+        assert not free[0] and not free[-1]  # force starts and ends at zero
+        seg_contact = np.array([tl.in_contact(k, h) for _, k, _ in tl.segments()])
+        # every node touching a swing segment of this hand is fixed at zero
+        for n in np.flatnonzero(~seg_contact):
+            assert not free[n] and not free[n + 1]
+
+
+def test_closed_form_torque_integral_matches_quadrature():
+    rng = np.random.default_rng(3)
+    m, h, s = robot_info().total_mass_kg, 0.37, 0.63
+    r0, v0 = rng.normal(size=3), rng.normal(size=3)
+    E = {k: [rng.normal(size=3) for _ in range(4)] for k in HANDS}
+    P = {k: rng.normal(size=3) for k in HANDS}
+    c = [E["left"][a] + E["right"][a] for a in range(4)]
+
+    def tau(u):
+        r = torso_linear_at(r0, v0, c[0], c[1] / h, c[2], c[3] / h, h, u, m)[0]
+        return sum(np.cross(P[k] - r, sum(hermite_weights(u)[a] * E[k][a] for a in range(4))) for k in HANDS)
+
+    us, ws = momentum_weights(s)
+    quad = sum(w * tau(u) for u, w in zip(us, ws))
+    al, be, ga = momentum_basis(s)
+    A = [sum(np.cross(P[k] - r0, E[k][a]) for k in HANDS) for a in range(4)]
+    B = [-np.cross(h * v0, c[a]) for a in range(4)]
+    closed = sum(al[a] * A[a] + be[a] * B[a] for a in range(4)) + \
+        sum(g * (-(h * h / m)) * np.cross(c[b], c[a]) for (a, b), g in ga.items())
+    np.testing.assert_allclose(closed, quad, atol=1e-12)
+
+
+def test_friction_pyramid_rows_accept_inside_and_reject_outside():
+    sc = load_scenario("along_rail")
+    g = C.graspables(sc)[0]
+    frame = C.contact_frame(sc, g)
+    F = robot_info().grip_force_limit_N
+    ok = np.array([[5.0, 0.0, 20.0]])        # mostly normal: inside
+    bad = np.array([[0.6 * F, 0.0, -0.9 * F]])  # pulling hard and sliding: outside
+    assert C.force_limit_violation("pyramid", 0.5, F, frame, ok)[0] == 0.0
+    assert C.force_limit_violation("pyramid", 0.5, F, frame, bad)[0] > 1.0
+
+
+# ----------------------------------------------------------------------------- a solved plan
+def test_consistency_plan_meets_every_constraint_densely(consistency_result):
+    plan = consistency_result.plan
+    viol = plan.violations(0.001)
+    assert max(viol.values()) <= plan.params.violation_tol, viol
+    assert set(viol) >= {"kinematic_box_m", "force_limit_N", "swing_force_N", "grasp_slip_mps",
+                         "safety_distance_m", "dynamics_attitude_drift_rad", "grasp_on_graspable_m"}
+    st = plan.status
+    assert st["iterations"] > 0 and st["n_variables"] > 100 and st["n_constraints"] > 100
+
+
+def test_consistency_plan_reaches_goal_and_moves_by_its_forces(consistency_result):
+    plan, rb = consistency_result.plan, robot_info()
+    sc = plan.scenario
+    S = plan.sample_rate(1000.0)
+    o_goal = rb.torso_position_W(sc.goal, sc.surface)
+    r_goal = o_goal + rpy_to_matrix(sc.goal.rpy) @ rb.com_offset_B
+    np.testing.assert_allclose(S["r"][-1], r_goal, atol=1e-6)
+    assert abs(S["r"][-1, 0] - S["r"][0, 0] - 0.3) < 1e-6
+    # Eq. 6 linear part: the CoM velocity is the integral of the summed forces over m.
+    ftot = S["f_left"] + S["f_right"]
+    v_int = np.concatenate([[np.zeros(3)], np.cumsum(0.5 * (ftot[1:] + ftot[:-1]) * np.diff(S["t"])[:, None], axis=0)])
+    np.testing.assert_allclose(S["v"], v_int / rb.total_mass_kg, atol=1e-5)
+    # Nobody pushes during a swing; each hand swings at least once.
+    for h in HANDS:
+        assert np.all(np.abs(S[f"f_{h}"][~S[f"contact_{h}"]]) < 1e-9)
+        assert (~S[f"contact_{h}"]).sum() >= 0.5 * 1000 * plan.params.swing_min_s
+
+
+def test_grasp_schedule_names_rail_and_point_on_it(consistency_result):
+    plan = consistency_result.plan
+    sched = plan.grasp_schedule()
+    sites = {g.gid: g for g in C.graspables(plan.scenario)}
+    for h in HANDS:
+        rows = sched[h]
+        assert len(rows) == plan.scenario.grasps_per_hand
+        assert rows[0]["t_start_s"] == 0.0 and abs(rows[-1]["t_end_s"] - plan.scenario.duration) < 1e-9
+        for a, b in zip(rows, rows[1:]):
+            assert b["t_start_s"] - a["t_end_s"] >= plan.params.swing_min_s - 1e-6
+        for r in rows:
+            g = sites[r["graspable_id"]]
+            _, dist = g.project(np.array(r["point_W"]))
+            assert r["kind"] == "rail" and dist < 1e-9
+    # the rails chosen are the ones under each hand (left y > 0)
+    assert sites[sched["left"][1]["graspable_id"]].a_W[1] > 0 > sites[sched["right"][1]["graspable_id"]].a_W[1]
+
+
+def test_plan_save_load_round_trip_and_any_rate(consistency_result, tmp_path):
+    plan = consistency_result.plan
+    plan.save(tmp_path / "p")
+    back = Plan.load(tmp_path / "p")
+    t = np.linspace(0, plan.duration_s, 777)
+    a, b = plan.sample(t), back.sample(t)
+    for k in ("r", "rpy", "p_left", "f_right", "L"):
+        np.testing.assert_allclose(a[k], b[k], atol=1e-12)
+    assert back.grasp_schedule() == plan.grasp_schedule()
+    s50 = plan.sample_rate(50.0)
+    assert len(s50["t"]) == int(plan.duration_s * 50) + 1 and np.allclose(np.diff(s50["t"]), 0.02)
+
+
+def test_dense_check_catches_a_grasp_off_its_rail_and_a_force_over_the_limit(consistency_result):
+    plan = consistency_result.plan
+    moved = Plan(plan.scenario, plan.params, plan.timeline, plan.durations_s, plan.X, plan.TH, plan.substeps,
+                 plan.F, plan.D, {h: p.copy() for h, p in plan.grasp_points_W.items()}, plan.grasp_ids, plan.lifts_W)
+    moved.grasp_points_W["left"][1, 1] += 0.02
+    assert moved.violations()["grasp_on_graspable_m"] > 0.019
+    F = {h: f.copy() for h, f in plan.F.items()}
+    n = int(np.flatnonzero(np.abs(F["right"]).sum(axis=1) > 0)[0])
+    F["right"][n] = [0.0, 0.0, -5 * robot_info().grip_force_limit_N]
+    big = Plan(plan.scenario, plan.params, plan.timeline, plan.durations_s, plan.X, plan.TH, plan.substeps,
+               F, plan.D, plan.grasp_points_W, plan.grasp_ids, plan.lifts_W)
+    assert big.violations()["force_limit_N"] > 100.0
+
+
+def test_cli_writes_plan_summary_and_figures(tmp_path):
+    from baselines.plan import main
+
+    assert main(["consistency", "--out", str(tmp_path)]) == 0
+    for f in ("plan.npz", "plan.json", "summary.json", "torso.png", "hands.png", "accelerations.png", "top_view.png"):
+        assert (tmp_path / f).stat().st_size > 0, f
+
+
+# ----------------------------------------------------------------------------- infeasible tasks
+def test_goal_5m_away_fails_with_reason():
+    sc = load_scenario("along_rail").replace(goal={"position": [5.0, 0.0], "rpy": [0, 0, 0]})
+    t0 = time.process_time()
+    res = plan_scenario(sc)
+    assert not res.success and "no reachable grasp sequence" in res.reason
+    assert time.process_time() - t0 < 5.0
+
+
+def test_duration_too_short_fails_with_reason():
+    res = plan_scenario(load_scenario("along_rail").replace(duration=1.0))
+    assert not res.success and "T is too short" in res.reason
+
+
+def test_too_few_grasps_fails_with_reason():
+    res = plan_scenario(load_scenario("along_rail").replace(grasps_per_hand=1))
+    assert not res.success and "N is too small" in res.reason
+
+
+def test_nlp_infeasible_task_ends_within_cpu_bound():
+    # One step per hand cannot carry the torso 0.6 m with a 0.15 m box: only IPOPT can tell.
+    prm = PlannerParameters(max_cpu_time_s=8.0, max_candidates=1)
+    t0 = time.process_time()
+    res = plan_scenario(load_scenario("along_rail").replace(grasps_per_hand=2), prm)
+    assert not res.success and res.reason and res.attempts
+    assert "Infeasible" in res.attempts[0]["status"] or "CpuTime" in res.attempts[0]["status"] or \
+        "Iterations" in res.attempts[0]["status"] or "Restoration" in res.attempts[0]["status"]
+    assert time.process_time() - t0 < 8.0 + 15.0  # the CPU bound plus building the NLP
+
+
+def test_free_floating_start_is_refused_with_reason():
+    res = plan_scenario("grasp_reach")
+    assert not res.success and "start.grasping" in res.reason
+
+
+def test_overlap_order_has_a_flight_between_the_swings():
+    tl = Timeline.build(3, "left", 2, "overlap")
+    flights = [iv for iv in tl.intervals if set(iv.swinging) == set(HANDS)]
+    assert len(flights) == 2
+    swings = tl.swings()
+    assert [(h, k1 - k0 + 1) for h, _, k0, k1 in swings] == [("left", 2), ("right", 2)] * 2
+    # each hand still makes N - 1 swings and the force is zero during the flight
+    for h in HANDS:
+        assert sum(1 for x in swings if x[0] == h) == 2
+        seg_contact = np.array([tl.in_contact(k, h) for _, k, _ in tl.segments()])
+        assert not tl.node_force_free(h, True)[np.flatnonzero(~seg_contact)].any()
