@@ -134,7 +134,7 @@ def test_sac_keeps_demos_in_replay_buffer(tmp_path, reach_demos):
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_behaviour_cloning_from_minari_beats_random(tmp_path, reach_demos, algo):
     out = train(RunSpec(algo, "EvaReach-v0", 1 if algo == "ppo" else 1, seed=0, out=tmp_path / algo,
-                        demos=reach_demos, overrides={"bc_epochs": 60, "learning_starts": 10} if algo == "sac"
+                        demos=reach_demos, overrides={"bc_epochs": 300, "learning_starts": 10} if algo == "sac"
                         else {"bc_epochs": 60, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": 1e-6},
                         eval_episodes=10, progress_bar=False))
     losses = json.loads((out / "bc_losses.json").read_text())
