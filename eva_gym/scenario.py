@@ -75,7 +75,8 @@ def _vector(v: Any, where: str, sizes: Sequence[int], *, lo: float | None = None
 # ----------------------------------------------------------------------------- data classes
 @dataclass(frozen=True)
 class Pose:
-    """Torso CoM pose in the world frame: position (x, y[, z]) in m, rpy in rad (Eq. 3 order)."""
+    """Torso pose in the world frame: the torso CoM (= torso body origin; not the system CoM,
+    which the arms shift by RobotInfo.com_offset_B), position (x, y[, z]) in m, rpy in rad (Eq. 3)."""
 
     position: tuple[float, ...]
     rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)

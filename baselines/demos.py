@@ -1,0 +1,117 @@
+"""Expert demonstrations as Minari datasets.
+
+    python -m baselines.demos --env EvaHandrail-v0 --episodes 20 --out eva/handrail-expert-v0
+
+rolls :class:`baselines.expert.PlanExpert` out with randomized starts (:class:`baselines.perturb.StartKick`,
+a random torso twist per seed, recorded in the env spec so ``dataset.recover_environment()``
+recreates the same env) and saves observations, actions, rewards, terminations, truncations and
+a fixed-shape subset of the infos (``INFO_KEYS``). Datasets go to ``MINARI_DATASETS_PATH`` (or
+``--root``). ``load_demos(dataset_id)`` loads one; ``train.demos.load_transitions`` reads them too.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import gymnasium as gym
+import numpy as np
+
+import eva_gym  # noqa: F401
+from eva_gym.scenario import HANDS
+
+from .perturb import StartKick
+from .rollout import ENV_SCENARIO, expert_params, load_plan
+from .expert import PlanExpert
+
+DEFAULT_IDS = {"EvaHandrail-v0": "eva/handrail-expert-v0", "EvaMultiHandrail-v0": "eva/multihandrail-expert-v0"}
+
+
+def _flat_info(info: dict) -> dict:
+    """The recorded infos: fixed shapes and dtypes every step (Minari stacks them)."""
+    return {"is_success": np.bool_(info["is_success"]),
+            "failed": np.bool_(info["failure"] is not None),
+            "torso_position_W": np.asarray(info["torso_position_W"], np.float64),
+            "torso_rpy": np.asarray(info["torso_rpy"], np.float64),
+            "goal_distance": np.float64(info["goal_distance"]),
+            "latched": np.array([info["latched"][h]["held"] for h in HANDS]),
+            "wrench_W": np.stack([info["wrench_W"][h] for h in HANDS]).astype(np.float64),
+            "n_slips": np.int64(sum(e["kind"] == "slip" for e in info["grasp_events"]))}
+
+
+INFO_KEYS = ("is_success", "failed", "torso_position_W", "torso_rpy", "goal_distance", "latched", "wrench_W", "n_slips")
+
+
+def _make_callback():
+    from minari import StepDataCallback
+
+    class EvaStepData(StepDataCallback):
+        def __call__(self, env, obs, info, action=None, rew=None, terminated=None, truncated=None):
+            return super().__call__(env, obs, _flat_info(info), action, rew, terminated, truncated)
+
+    return EvaStepData
+
+
+def make_env(env_id: str, kick_v_mps: float = 0.01, kick_w_radps: float = 0.01, **kw) -> gym.Env:
+    """The demo env: gym.make(env_id) with a StartKick (in env.spec, so Minari can recreate it)."""
+    if env_id not in ENV_SCENARIO:
+        raise ValueError(f"env: expected one of {sorted(ENV_SCENARIO)}, got {env_id!r}")
+    return StartKick(gym.make(env_id, **kw), v_mps=kick_v_mps, w_radps=kick_w_radps)
+
+
+def collect(env_id: str, episodes: int, dataset_id: str | None = None, seed: int = 0, **env_kw):
+    """Roll the expert out for ``episodes`` seeds (seed, seed+1, ...) and create the Minari dataset."""
+    import minari
+    from minari import DataCollector
+
+    if not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes: expected an integer >= 1, got {episodes!r}")
+    dataset_id = dataset_id or DEFAULT_IDS[env_id]
+    env = make_env(env_id, **env_kw)
+    col = DataCollector(env, step_data_callback=_make_callback(), record_infos=True)
+    plan = load_plan(ENV_SCENARIO[env_id])
+    expert = PlanExpert(plan, env, expert_params(ENV_SCENARIO[env_id]))
+    succ = []
+    for k in range(episodes):
+        obs, info = col.reset(seed=seed + k)
+        expert.reset()
+        done = False
+        while not done:
+            obs, r, term, trunc, info = col.step(expert(obs, info))
+            done = term or trunc
+        succ.append(info["is_success"] or float(env.unwrapped.position_error_m) <= 0.03)
+    if dataset_id in minari.list_local_datasets():
+        minari.delete_dataset(dataset_id)
+    ds = col.create_dataset(dataset_id=dataset_id, algorithm_name="PlanExpert (baselines.expert)",
+                            author="eva-gym", code_permalink="baselines/demos.py",
+                            description=f"Planner expert on {env_id}: {episodes} episodes, seeds {seed}..{seed + episodes - 1}, "
+                                        "StartKick start perturbation.")
+    col.close()
+    return ds, succ
+
+
+def load_demos(dataset_id: str):
+    """The Minari dataset (MINARI_DATASETS_PATH); ``.recover_environment()`` gives the env back."""
+    import minari
+
+    return minari.load_dataset(dataset_id)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m baselines.demos", description=__doc__.splitlines()[0])
+    ap.add_argument("--env", default="EvaHandrail-v0", choices=sorted(ENV_SCENARIO))
+    ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--out", default=None, help="Minari dataset id (default per env, e.g. eva/handrail-expert-v0)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--root", default=None, help="datasets folder (sets MINARI_DATASETS_PATH)")
+    a = ap.parse_args(argv)
+    if a.root:
+        os.environ["MINARI_DATASETS_PATH"] = a.root
+    ds, succ = collect(a.env, a.episodes, a.out, a.seed)
+    print(f"{ds.spec.dataset_id}: {ds.total_episodes} episodes, {ds.total_steps} steps, "
+          f"expert final error <= 3 cm in {sum(succ)}/{len(succ)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

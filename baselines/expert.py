@@ -1,0 +1,234 @@
+"""The expert: a planner's :class:`~baselines.planner.plan.Plan` executed by the env's own physics.
+
+``expert = PlanExpert(plan, env)`` gives ``action = expert(obs, info)`` in the env's default
+``hand_target`` action space (per hand a grasp-site target in the torso frame on the Eq. 13 box,
+then a grasp command). Two modes per hand, decided by the plan's grasp schedule:
+
+- *stance* (the hand holds a rail): the hand is fixed in the world, so commanding its torso-frame
+  target as ``R_des^T (p_hold_W - o_des_W)`` makes the torso move to the planned pose (the arm's
+  servo pushes the torso instead of the hand). ``o_des = r(t) - R_des c`` converts the plan's
+  system CoM ``r`` to the torso origin (``RobotInfo.com_offset_B`` = c). A PI term on the hand's
+  torso-frame error absorbs the servo's compliance.
+- *swing* (the hand is free): target ``R^T (p_i(t) - o)`` with the actual torso pose, the grasp
+  command closes once the plan's next grasp is due and the site is within ``close_radius_m`` of
+  the planned point, so that the latch (3 cm, 0.1 m/s) catches it there; it opens when the plan's
+  grasp ends (held back while the other hand is not latched: never let go of both).
+
+Drift handling (:meth:`PlanExpert.replan`): the planner starts only from a double-support pose
+with both hands at their nominal box centres (``plan_scenario`` refuses other starts), so a
+mid-crawl state cannot be handed to it. What is replanned from the current state is the torso
+reference: on drift beyond ``replan_threshold_m`` the remaining torso reference becomes the
+current pose blended into the plan with a min-jerk over ``replan_blend_s`` (the plan warm-starts
+it; grasp points and times are kept), instead of a step that the stance servo would chase with
+grip forces over the limit.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from eva_gym.robot import matrix_to_rpy, rpy_to_matrix
+from eva_gym.scenario import HANDS
+
+
+@dataclass
+class ExpertParams:
+    """Gains and thresholds of the expert (units in the names)."""
+
+    lookahead_s: float = 0.02
+    """Sample the plan this far ahead of the current time (the action is held one env step)."""
+    stance_kp: float = 0.5
+    """Proportional gain on a held hand's torso-frame error, per env step (dimensionless)."""
+    stance_ki_per_s: float = 2.0
+    """Integral gain on that error, 1/s."""
+    stance_integral_max_m: float = 0.03
+    """Anti-windup bound on the integral term, m."""
+    single_support_actual_yaw: bool = False
+    """With one hand held, place the torso for its actual yaw (the planned yaw is restored in double support)."""
+    swing_lead_s: float = 0.08
+    """A free hand's target leads the plan by this much (the servo tracker lags its target), s."""
+    close_radius_m: float = 0.016
+    """Close the gripper once the site's nearest graspable point is this close to the planned grasp
+    point (what the latch would weld, so the grasp-point error), m."""
+    close_lead_s: float = 0.15
+    """...and no earlier than this before the planned grasp start, s."""
+    replan_threshold_m: float = 0.03
+    """Torso position drift from the plan that triggers :meth:`PlanExpert.replan`, m."""
+    replan_blend_s: float = 1.5
+    """Duration of the min-jerk blend from the current pose back into the plan, s."""
+    replan: bool = True
+    replan_on_latch: bool = False
+    """Also re-anchor the torso reference whenever a hand latches (the new stance starts from the
+    executed pose, not with a step the two welded hands would correct against the grip limits)."""
+    attitude: str = "yaw"
+    """"yaw": follow the plan's yaw only, roll = pitch = 0 (the env's servo tracker keeps the grippers
+    parallel to the torso z, so held hands fix the torso's roll and pitch); "full": the plan's rpy."""
+    height_margin_m: float = 0.04
+    """Keep the torso origin reference this far above RobotInfo.safety_distance_m over the surface, m."""
+
+
+def _min_jerk(s):
+    s = np.clip(s, 0.0, 1.0)
+    return s ** 3 * (10 - 15 * s + 6 * s * s)
+
+
+class PlanExpert:
+    """``action = expert(obs, info)`` carrying out ``plan`` in ``env`` (an EvaHandrailEnv, unwrapped or not)."""
+
+    def __init__(self, plan, env, params: ExpertParams | None = None):
+        self.plan = plan
+        self.env = env.unwrapped
+        if getattr(self.env, "control_mode", None) != "hand_target":
+            raise ValueError("PlanExpert: env.control_mode must be 'hand_target'")
+        self.p = params or ExpertParams()
+        rb = self.env.robot
+        self.c_B = np.asarray(rb.com_offset_B, float)
+        self.p_bar = np.stack([rb.p_bar_B[h] for h in HANDS])
+        self.eps = np.asarray(rb.workspace_half_extent_m, float)
+        self.T = float(self.env.scenario.duration)
+        self.dt = float(self.env.dt)
+        self.schedule = plan.grasp_schedule()
+        # dense plan samples at the control rate: the expert indexes them, no polynomial work per step
+        S = plan.sample_rate(1.0 / self.dt)
+        self._S = S
+        self._t = S["t"]
+        if self.p.attitude not in ("yaw", "full"):
+            raise ValueError(f"ExpertParams.attitude: expected 'yaw' or 'full', got {self.p.attitude!r}")
+        self._rpy = S["rpy"].copy()
+        if self.p.attitude == "yaw":
+            self._rpy[:, :2] = 0.0
+        self._R = np.stack([rpy_to_matrix(x) for x in self._rpy])
+        self._o = S["r"] - np.einsum("nij,j->ni", self._R, self.c_B)
+        surf = self.env.scenario.surface
+        z_min = np.asarray(surf.height_at(self._o[:, 0], self._o[:, 1]), float) + rb.safety_distance_m + self.p.height_margin_m
+        self._o[:, 2] = np.maximum(self._o[:, 2], z_min)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Clear the integrators, the replan offset and the logs (call after env.reset)."""
+        self._integ = np.zeros((2, 3))
+        self._offset0 = np.zeros(3)
+        self._yaw_offset0 = 0.0
+        self._blend_t0 = -np.inf
+        self.n_replans = 0
+        self._latched_prev = np.array([h in self.env.scenario.start.grasping for h in HANDS])
+        self.log = {"t": [], "o_des_W": [], "rpy_des": [], "o_W": [], "rpy": [], "cmd": [], "latched": [],
+                    "wrench_W": []}
+
+    def _time(self) -> float:
+        return float(self.env.data.time)
+
+    def reference(self, t_s: float):
+        """Planned torso origin (m, world) and rpy (rad) at t_s, with any replan blend applied."""
+        i = int(np.clip(round(t_s / self.dt), 0, len(self._t) - 1))
+        o, R = self._o[i].copy(), self._R[i]
+        rpy = self._rpy[i].copy()
+        if np.isfinite(self._blend_t0):
+            w = 1.0 - _min_jerk((t_s - self._blend_t0) / self.p.replan_blend_s)
+            o += w * self._offset0
+            rpy[2] += w * self._yaw_offset0
+            R = rpy_to_matrix(rpy)
+            o[2] = max(o[2], self._o[i, 2])  # a replan never lowers the torso below the clamped plan
+        return o, R, rpy
+
+    def replan(self, t_s: float | None = None) -> None:
+        """Replan the torso reference from the current state: start at the executed pose, blend into the plan."""
+        t = self._time() if t_s is None else t_s
+        o_ref, _, rpy_ref = self.reference(t)
+        d = self.env.data
+        o = d.xpos[self.env._torso].copy()
+        rpy = matrix_to_rpy(d.xmat[self.env._torso])
+        i = int(np.clip(round(t / self.dt), 0, len(self._t) - 1))
+        self._offset0 = o - self._o[i]
+        self._yaw_offset0 = float(np.angle(np.exp(1j * (rpy[2] - self._rpy[i][2]))))
+        self._blend_t0 = t
+        self.n_replans += 1
+
+    def _grasp_rows(self, hand: str, t: float):
+        """(current row or None, next row or None) of the hand's schedule at t."""
+        cur, nxt = None, None
+        for row in self.schedule[hand]:
+            if row["t_start_s"] <= t < row["t_end_s"] or (row["t_end_s"] >= self.T - 1e-9 and t >= row["t_start_s"]):
+                cur = row
+            elif row["t_start_s"] > t and nxt is None:
+                nxt = row
+        return cur, nxt
+
+    # ------------------------------------------------------------------ policy
+    def __call__(self, obs, info) -> np.ndarray:
+        """The action (8,), float32, for the env's current state."""
+        env, d, p = self.env, self.env.data, self.p
+        t = self._time()
+        ta = t + p.lookahead_s
+        o = d.xpos[env._torso].copy()
+        R = d.xmat[env._torso].reshape(3, 3).copy()
+        o_des, R_des, rpy_des = self.reference(ta)
+
+        sl = env.observation_structure
+        latched_now = np.asarray(obs[sl["latched"]], float) > 0.5
+        new_latch = bool(np.any(latched_now & ~self._latched_prev))
+        self._latched_prev = latched_now
+        drift = np.linalg.norm(o - self.reference(t)[0]) > p.replan_threshold_m
+        if p.replan and (drift or (p.replan_on_latch and new_latch)):
+            self.replan(t)
+            o_des, R_des, rpy_des = self.reference(ta)
+
+        h_B = np.asarray(obs[sl["hand_positions_B"]], float).reshape(2, 3)
+        latched = np.asarray(obs[sl["latched"]], float) > 0.5
+        sites = d.site_xpos[env._site]
+        q_near_W, dist_near = env.nearest_points_W(sites)
+        cap = env.robot.capture_distance_m
+        target = self.p_bar.copy()
+        cmd = np.zeros(2)
+        for i, hand in enumerate(HANDS):
+            cur, nxt = self._grasp_rows(hand, ta)
+            if latched[i]:
+                p_hold = sites[i].copy()  # the weld holds the site where it latched
+                R_use = R_des
+                if p.single_support_actual_yaw and not latched[1 - i]:
+                    # one held hand cannot turn the torso about the gripper axis (the servo tracker
+                    # leaves that rotation free): place the torso for the yaw it has, not the planned one
+                    yaw = float(np.arctan2(R[1, 0], R[0, 0]))
+                    R_use = rpy_to_matrix((rpy_des[0], rpy_des[1], yaw))
+                d_des = R_use.T @ (p_hold - o_des)
+                e = d_des - h_B[i]
+                self._integ[i] = np.clip(self._integ[i] + p.stance_ki_per_s * self.dt * e,
+                                         -p.stance_integral_max_m, p.stance_integral_max_m)
+                target[i] = d_des + p.stance_kp * e + self._integ[i]
+                other = 1 - i
+                # an early latch (within close_lead_s of the planned start) is the next grasp, not a release
+                early = nxt is not None and ta >= nxt["t_start_s"] - p.close_lead_s - 2 * self.dt
+                release = cur is None and not early and bool(latched[other])
+                cmd[i] = -1.0 if release else 1.0
+            else:
+                self._integ[i] = 0.0
+                row = cur if cur is not None else nxt
+                j = int(np.clip(round((ta + p.swing_lead_s) / self.dt), 0, len(self._t) - 1))
+                if cur is not None:  # due to hold: go to (and close on) the planned point
+                    p_goal = np.asarray(cur["point_W"], float)
+                    p_ref = p_goal if ta >= cur["t_start_s"] else self._S[f"p_{hand}"][j]
+                else:
+                    p_ref = self._S[f"p_{hand}"][j]
+                    p_goal = None if row is None else np.asarray(row["point_W"], float)
+                target[i] = R.T @ (p_ref - o)
+                near = (p_goal is not None and dist_near[i] < cap
+                        and np.linalg.norm(q_near_W[i] - p_goal) < p.close_radius_m)
+                due = row is not None and ta >= row["t_start_s"] - p.close_lead_s
+                cmd[i] = 1.0 if (near and due) else -1.0
+        a = np.empty(8, np.float32)
+        a_t = np.clip((target - self.p_bar) / self.eps, -1.0, 1.0)
+        a[0:3], a[3], a[4:7], a[7] = a_t[0], cmd[0], a_t[1], cmd[1]
+        lg = self.log
+        lg["t"].append(t)
+        lg["o_des_W"].append(self.reference(t)[0])
+        lg["rpy_des"].append(self.reference(t)[2])
+        lg["o_W"].append(o)
+        lg["rpy"].append(matrix_to_rpy(R))
+        lg["cmd"].append(cmd.copy())
+        lg.setdefault("action", []).append(a.copy())
+        lg["latched"].append(latched.copy())
+        lg["wrench_W"].append(np.stack([info["wrench_W"][h] for h in HANDS]) if info and "wrench_W" in info
+                              else np.zeros((2, 6)))
+        return a

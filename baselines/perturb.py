@@ -1,0 +1,85 @@
+"""Perturbations of the crawl tasks as Gymnasium wrappers (the env itself is not changed).
+
+- :class:`TorsoPush`: an external force on the torso (``data.xfrc_applied``, world frame, applied at
+  the torso's CoM) of ``force_N`` for ``duration_s`` starting at ``t_start_s``; the direction is
+  given, or drawn per episode in the horizontal plane from the env's seeded ``np_random``.
+- :class:`StartKick`: at reset, a random torso twist (uniform per axis within +/- ``v_mps``,
+  +/- ``w_radps``) from the env's seeded ``np_random``: a start-state perturbation that keeps the
+  planned start grasps valid.
+
+Both are deterministic given the reset seed, so replaying actions reproduces the episode.
+"""
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+
+def _check(name, v, lo=0.0):
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v) or v < lo:
+        raise ValueError(f"{name}: expected a finite number >= {lo}, got {v!r}")
+
+
+class TorsoPush(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Push the torso with ``force_N`` (N) for ``duration_s`` (s) from ``t_start_s`` (s, sim time)."""
+
+    def __init__(self, env, force_N: float = 20.0, duration_s: float = 0.2, t_start_s: float = 3.0,
+                 direction_W=None):
+        gym.utils.RecordConstructorArgs.__init__(self, force_N=force_N, duration_s=duration_s, t_start_s=t_start_s,
+                                                 direction_W=None if direction_W is None else list(map(float, direction_W)))
+        gym.Wrapper.__init__(self, env)
+        _check("force_N", force_N)
+        _check("duration_s", duration_s)
+        _check("t_start_s", t_start_s)
+        if direction_W is not None:
+            d = np.asarray(direction_W, float)
+            if d.shape != (3,) or not np.isfinite(d).all() or np.linalg.norm(d) == 0:
+                raise ValueError(f"direction_W: expected a non-zero finite 3-vector, got {direction_W!r}")
+            direction_W = d / np.linalg.norm(d)
+        self.force_N, self.duration_s, self.t_start_s = float(force_N), float(duration_s), float(t_start_s)
+        self.direction_W = direction_W
+        u = env.unwrapped
+        self._torso = mujoco.mj_name2id(u.model, mujoco.mjtObj.mjOBJ_BODY, "torso")
+        self._dir = np.array([1.0, 0.0, 0.0])
+
+    def reset(self, **kw):
+        obs, info = self.env.reset(**kw)
+        u = self.env.unwrapped
+        if self.direction_W is None:
+            a = u.np_random.uniform(0.0, 2 * np.pi)
+            self._dir = np.array([np.cos(a), np.sin(a), 0.0])
+        else:
+            self._dir = self.direction_W
+        u.data.xfrc_applied[self._torso] = 0.0
+        return obs, info
+
+    def step(self, action):
+        u = self.env.unwrapped
+        t = float(u.data.time)
+        on = self.t_start_s - 1e-9 <= t < self.t_start_s + self.duration_s - 1e-9
+        u.data.xfrc_applied[self._torso, :3] = self.force_N * self._dir if on else 0.0
+        out = self.env.step(action)
+        u.data.xfrc_applied[self._torso] = 0.0
+        return out
+
+
+class StartKick(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """At reset, add a random torso twist: linear within +/- v_mps (m/s), angular +/- w_radps (rad/s)."""
+
+    def __init__(self, env, v_mps: float = 0.01, w_radps: float = 0.01):
+        gym.utils.RecordConstructorArgs.__init__(self, v_mps=v_mps, w_radps=w_radps)
+        gym.Wrapper.__init__(self, env)
+        _check("v_mps", v_mps)
+        _check("w_radps", w_radps)
+        self.v_mps, self.w_radps = float(v_mps), float(w_radps)
+
+    def reset(self, **kw):
+        obs, info = self.env.reset(**kw)
+        u = self.env.unwrapped
+        rng = u.np_random
+        u.data.qvel[0:3] += rng.uniform(-self.v_mps, self.v_mps, 3)
+        u.data.qvel[3:6] += rng.uniform(-self.w_radps, self.w_radps, 3)
+        mujoco.mj_forward(u.model, u.data)
+        u._observe()
+        return u._obs.copy(), info

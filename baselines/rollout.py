@@ -1,0 +1,144 @@
+"""Run the expert through an env episode and score it against the plan (executed vs planned).
+
+    from baselines.rollout import load_plan, rollout
+    res = rollout("EvaHandrail-v0", seed=0)
+    res.metrics  # final_error_m, final_yaw_error_rad, grasp_point_errors_m, slips, success, ...
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import eva_gym  # noqa: F401  (registers the env ids)
+from eva_gym.scenario import HANDS
+
+from .expert import ExpertParams, PlanExpert
+
+RESULTS = Path(__file__).resolve().parent.parent / "results"
+ENV_SCENARIO = {"EvaHandrail-v0": "along_rail", "EvaMultiHandrail-v0": "multi_rail"}
+"""The crawl tasks the expert runs and their built-in scenarios (eva_gym/registration.py)."""
+
+POSITION_TOL_M = 0.03
+YAW_TOL_RAD = 0.05
+GRASP_POINT_TOL_M = 0.02
+"""Issue 6's success criteria: final torso error, yaw error, every latch near its planned point."""
+
+EXPERT_TUNING = {"along_rail": {"replan_threshold_m": 0.03, "stance_kp": 0.5},
+                 "multi_rail": {"replan_threshold_m": 0.05, "stance_kp": 0.2}}
+"""Per task expert settings (chosen on seed 0 of the unperturbed task; see results/expert/README.md)."""
+
+
+def expert_params(scenario_name: str, **overrides) -> ExpertParams:
+    """The tuned :class:`ExpertParams` of a task, with overrides."""
+    return ExpertParams(**{**EXPERT_TUNING.get(scenario_name, {}), **overrides})
+
+
+_PLANS: dict = {}
+
+
+def load_plan(scenario_name: str):
+    """The solved plan of a built-in scenario: results/planner/<name>/plan.npz when present, else solved once."""
+    if scenario_name in _PLANS:
+        return _PLANS[scenario_name]
+    from baselines.planner.plan import Plan
+
+    path = RESULTS / "planner" / scenario_name / "plan.npz"
+    if path.exists():
+        plan = Plan.load(path)
+    else:
+        from baselines.planner.solve import plan_scenario
+
+        res = plan_scenario(scenario_name)
+        if not res.success:
+            raise RuntimeError(f"planner failed on {scenario_name}: {res.reason}")
+        plan = res.plan
+    _PLANS[scenario_name] = plan
+    return plan
+
+
+@dataclass
+class RolloutResult:
+    metrics: dict
+    log: dict = field(default_factory=dict)
+    events: list = field(default_factory=list)
+    frames: list = field(default_factory=list)
+
+
+def grasp_point_errors(plan, events: list, t_end_s: float = np.inf) -> tuple[dict, int]:
+    """Per hand the distances (m) of each executed latch to its planned grasp point, and the missed count.
+
+    The k-th latch of a hand after the start is matched with the hand's grasp k (grasp 0 is the start).
+    """
+    sched = plan.grasp_schedule()
+    errs, missed = {}, 0
+    for h in HANDS:
+        pts = [np.asarray(e["point_W"]) for e in events if e["hand"] == h and e["kind"] == "grasp"]
+        # a grasp planned to start after the episode ended (the env terminates on success) is not due
+        planned = [np.asarray(r["point_W"]) for r in sched[h][1:] if r["t_start_s"] < t_end_s]
+        errs[h] = [float(np.linalg.norm(p - q)) for p, q in zip(pts, planned)]
+        missed += max(0, len(planned) - len(pts))
+    return errs, missed
+
+
+def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params: ExpertParams | None = None,
+            env_kwargs: dict | None = None, wrappers=(), render: bool = False, env=None) -> RolloutResult:
+    """One expert episode; metrics per issue 6 (units in the keys)."""
+    own = env is None
+    if own:
+        kw = dict(env_kwargs or {})
+        if render:
+            kw.setdefault("render_mode", "rgb_array")
+        env = gym.make(env_id, **kw)
+        for w in wrappers:
+            env = w(env)
+    u = env.unwrapped
+    if plan is None:
+        plan = load_plan(u.scenario.name)
+    expert = PlanExpert(plan, env, params or expert_params(u.scenario.name))
+    obs, info = env.reset(seed=seed)
+    expert.reset()
+    events, frames = [], []
+    ret, term, trunc = 0.0, False, False
+    while not (term or trunc):
+        a = expert(obs, info)
+        obs, r, term, trunc, info = env.step(a)
+        ret += r
+        events += info["grasp_events"]
+        if render and len(frames) < 10_000 and int(round(u.data.time / u.dt)) % 2 == 0:
+            frames.append(env.render())
+    errs, missed = grasp_point_errors(plan, events, float(u.data.time))
+    slips = sum(e["kind"] == "slip" for e in events)
+    yaw_err = float(abs(np.angle(np.exp(1j * (info["torso_rpy"][2] - _goal_yaw(u))))))
+    all_errs = [x for v in errs.values() for x in v]
+    metrics = {
+        "final_error_m": float(u.position_error_m),
+        "final_yaw_error_rad": yaw_err,
+        "final_angle_error_rad": float(u.angle_error_rad),
+        "grasp_point_errors_m": errs,
+        "max_grasp_point_error_m": float(max(all_errs, default=np.nan)),
+        "missed_grasps": missed,
+        "slips": slips,
+        "failure": info["failure"],
+        "env_success": bool(info["is_success"]),
+        "time_s": float(u.data.time),
+        "return": float(ret),
+        "n_replans": expert.n_replans,
+    }
+    metrics["success"] = bool(metrics["final_error_m"] <= POSITION_TOL_M and yaw_err <= YAW_TOL_RAD
+                              and missed == 0 and slips == 0 and info["failure"] is None
+                              and (not all_errs or max(all_errs) <= GRASP_POINT_TOL_M))
+    if own:
+        env.close()
+    return RolloutResult(metrics, expert.log, events, frames)
+
+
+def _goal_yaw(u) -> float:
+    from eva_gym.robot import matrix_to_rpy
+    q = u._goal_quat
+    import mujoco
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, q)
+    return float(matrix_to_rpy(R)[2])
