@@ -74,8 +74,9 @@ def draw(env_id: str, cells: list[dict], out: Path) -> Path:
     return path
 
 
-def write_table(cells: list[dict], skipped: list[str], out: Path, command: str) -> None:
-    lines = [f"Made by `{command}`.", "", "| env | variant | budget (steps) | seeds | wall time per run (s) | "
+def write_table(cells: list[dict], skipped: list[str], out: Path, commands: list[str]) -> None:
+    made = " then ".join(f"`{c}`" for c in commands)
+    lines = [f"Made by {made}.", "", "| env | variant | budget (steps) | seeds | wall time per run (s) | "
              "final success (mean) | best success (mean) |", "|---|---|---|---|---|---|---|"]
     groups: dict = {}
     for c in cells:
@@ -89,7 +90,7 @@ def write_table(cells: list[dict], skipped: list[str], out: Path, command: str) 
     lines += ["", "Success: 10 deterministic evaluation episodes on seeds kept apart from training, "
               "every 1/20 of the budget; final = at the end of the budget, best = best evaluation."]
     (out / "table.md").write_text("\n".join(lines) + "\n")
-    (out / "table.json").write_text(json.dumps({"cells": cells, "skipped": skipped, "command": command}, indent=1))
+    (out / "table.json").write_text(json.dumps({"cells": cells, "skipped": skipped, "commands": commands}, indent=1))
 
 
 def main(argv=None) -> int:
@@ -114,11 +115,21 @@ def main(argv=None) -> int:
             steps = cell_budget(algo, env_id, args.budget)
             for seed in args.seeds:
                 cells.append(run_cell(env_id, variant, seed, steps, args.runs, demos.get(env_id) if needs_demos else None))
-        mine = [c for c in cells if c["env"] == env_id]
-        if mine:
-            draw(env_id, mine, args.out)
-    command = "python -m train.curves " + " ".join(argv if argv is not None else sys.argv[1:])
-    write_table(cells, skipped, args.out, command.strip())
+    # Merge with the cells of earlier invocations (same out folder), newest wins per (env, variant, seed).
+    previous = args.out / "table.json"
+    commands = []
+    if previous.exists():
+        old = json.loads(previous.read_text())
+        key = lambda c: (c["env"], c["variant"], c["seed"])  # noqa: E731
+        fresh = {key(c) for c in cells}
+        cells = [c for c in old["cells"] if key(c) not in fresh] + cells
+        skipped = [s for s in old.get("skipped", []) if not any(s.startswith(f"{c['env']} {c['variant']} ") for c in cells)] + \
+            [s for s in skipped if s not in old.get("skipped", [])]
+        commands = old.get("commands", [old["command"]] if "command" in old else [])
+    for env_id in sorted({c["env"] for c in cells}):
+        draw(env_id, [c for c in cells if c["env"] == env_id], args.out)
+    command = ("python -m train.curves " + " ".join(argv if argv is not None else sys.argv[1:])).strip()
+    write_table(cells, skipped, args.out, commands + [command])
     print((args.out / "table.md").read_text())
     return 0
 
