@@ -1,0 +1,172 @@
+"""Grasp-sequence extraction, comparison metrics, and a reduced `python -m train.compare` end to end."""
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import eva_gym  # noqa: F401
+from eva_gym.scenario import HANDS
+from train.grasps import GraspInterval, GraspSequence, rail_arc_length_m, sequence_from_infos, sequence_from_plan
+from train.metrics import (eq9_terms, effort_Nm2s, matched_grasp_distances, record_episode, rollout_metrics,
+                           sequence_iou, timeline_iou)
+
+# scripted EvaHandrail-v0 episode: per env step index, the grasp commands (left, right); both start held
+RELEASE_R, REGRASP_R, RELEASE_L, REGRASP_L, PULL, N_STEPS = 5, 15, 25, 35, 40, 45
+
+
+def _scripted(step: int) -> np.ndarray:
+    """Hands at their box centres (where they hold at the start); open/close at the scripted steps;
+    from PULL on, both held hands pull forward (rail forces, arm torques)."""
+    a = np.zeros(8, np.float32)
+    if step >= PULL:
+        a[0] = a[4] = 0.2
+    a[3] = -1.0 if RELEASE_L <= step < REGRASP_L else 1.0
+    a[7] = -1.0 if RELEASE_R <= step < REGRASP_R else 1.0
+    return a
+
+
+@pytest.fixture(scope="module")
+def scripted():
+    env = gym.make("EvaHandrail-v0", max_episode_steps=N_STEPS)
+    dt = env.unwrapped.dt
+    k = {"i": 0}
+
+    def policy(obs, info):
+        a = _scripted(k["i"])
+        k["i"] += 1
+        return a
+
+    rec = record_episode(env, policy, seed=0)
+    env.close()
+    return rec, dt
+
+
+def test_extractor_returns_the_scripted_grasps(scripted):
+    rec, dt = scripted
+    seq = rec.grasps
+    assert seq.duration_s == pytest.approx(N_STEPS * dt)
+    for hand, (rel, reg) in {"left": (RELEASE_L, REGRASP_L), "right": (RELEASE_R, REGRASP_R)}.items():
+        ivs = seq.intervals[hand]
+        assert len(ivs) == 2, ivs
+        # the event time is the simulated time at which the step's command was applied
+        assert (ivs[0].start, ivs[0].t_start_s, ivs[0].end) == ("start", 0.0, "release")
+        assert ivs[0].t_end_s == pytest.approx(rel * dt, abs=1e-9)
+        assert (ivs[1].start, ivs[1].end) == ("grasp", "end")
+        assert ivs[1].t_start_s == pytest.approx(reg * dt, abs=1e-9)
+        assert ivs[1].t_end_s == pytest.approx(N_STEPS * dt)
+        # the hand stayed at its box centre: it re-grasps the same rail within the capture distance
+        assert ivs[1].graspable == ivs[0].graspable
+        assert np.linalg.norm(ivs[1].point_W - ivs[0].point_W) < 0.03
+        # arc length is the projection of the point on the rail
+        assert ivs[1].s_m == pytest.approx(rail_arc_length_m(rec.scenario, ivs[1].graspable, ivs[1].point_W), abs=1e-9)
+    assert seq.n_grasps() == {"left": 1, "right": 1}
+    ph = seq.phases()
+    assert [p for *_, p in ph] == ["double", "left", "double", "right", "double"]
+    assert ph[1][0] == pytest.approx(RELEASE_R * dt) and ph[1][1] == pytest.approx(REGRASP_R * dt)
+    assert ph[3][0] == pytest.approx(RELEASE_L * dt) and ph[3][1] == pytest.approx(REGRASP_L * dt)
+
+
+def test_rollout_record_signals(scripted):
+    rec, dt = scripted
+    n = N_STEPS + 1
+    assert rec.t_s.shape == (n,) and rec.actuator_force_Nm.shape == (n, 14)
+    assert rec.com_velocity_W.shape == (n, 3) and rec.f_contact_W["left"].shape == (n, 3)
+    # a released hand carries no rail force
+    assert np.all(rec.f_contact_W["right"][RELEASE_R + 1:REGRASP_R] == 0.0)
+    m = rollout_metrics(rec, reference=rec.grasps)
+    assert m["iou_left"] == 1.0 and m["iou_right"] == 1.0 and m["grasp_point_distance_m"] == 0.0
+    assert m["left_support_s"] == pytest.approx((REGRASP_L - RELEASE_L) * dt)
+    peak = max(np.linalg.norm(rec.f_contact_W[h], axis=1).max() for h in HANDS)
+    assert m["peak_contact_force_N"] == peak > 0.0
+    assert m["effort_Nm2s"] > 0.0
+
+
+def _seq(iv: dict, T: float) -> GraspSequence:
+    s = GraspSequence(duration_s=T)
+    for h, rows in iv.items():
+        for k, (t0, t1, p) in enumerate(rows):
+            s.intervals[h].append(GraspInterval(h, t0, t1, 0, np.array(p, float), 0.0, "start" if t0 == 0 else "grasp"))
+    return s
+
+
+def test_iou_and_matched_distances_by_hand():
+    # A: [0,2] and [3,5]; B: [0,1] and [3,6]; horizon 6: intersection 1 + 2, union 2 + 3 -> 0.6
+    assert timeline_iou([(0, 2), (3, 5)], [(0, 1), (3, 6)], 6.0) == pytest.approx(0.6)
+    # clipped to a 4 s horizon: intersection 1 + 1, union 2 + 1 -> 2/3
+    assert timeline_iou([(0, 2), (3, 5)], [(0, 1), (3, 6)], 4.0) == pytest.approx(2 / 3)
+    assert timeline_iou([(0, 1)], [(2, 3)], 3.0) == 0.0
+    assert timeline_iou([], [], 3.0) == 1.0
+    a = _seq({"left": [(0, 2, (0, 0, 0)), (3, 5, (0.3, 0, 0)), (6, 8, (0.6, 0, 0))],
+              "right": [(0, 4, (0, 1, 0)), (5, 8, (0.4, 1, 0))]}, 8.0)
+    b = _seq({"left": [(0, 1, (0, 0, 0)), (3, 6, (0.3, 0.04, 0))],
+              "right": [(0, 4, (0, 1, 0)), (5, 8, (0.4, 1, 0.03))]}, 7.0)
+    d, unmatched = matched_grasp_distances(a, b)
+    assert d["left"] == pytest.approx([0.04]) and d["right"] == pytest.approx([0.03])
+    assert unmatched == 1  # a's third left grasp (t = 6 < 7) has no partner
+    iou = sequence_iou(a, b)  # horizon 7
+    # A: [0,2],[3,5],[6,7]; B: [0,1],[3,6]: intersection 1 + 2, union [0,2] + [3,7] = 6
+    assert iou["left"] == pytest.approx(3 / 6)
+    assert iou["right"] == pytest.approx(1.0)
+
+
+def test_eq9_split_and_effort_on_constant_signals():
+    t = np.linspace(0.0, 2.0, 11)
+    f = {"left": np.tile([3.0, 0.0, 4.0], (11, 1)), "right": np.tile([0.0, 1.0, 0.0], (11, 1))}
+    v = np.tile([0.1, 0.2, 0.0], (11, 1))
+    force, vel = eq9_terms(t, f, v, [1.0, 2.0, 0.5], [10.0, 1.0, 1.0])
+    assert force == pytest.approx(2.0 * ((9 + 0.5 * 16) + 2.0))
+    assert vel == pytest.approx(2.0 * (10 * 0.01 + 0.04))
+    assert effort_Nm2s(t, np.tile([1.0, 2.0], (11, 1))) == pytest.approx(10.0)
+
+
+def test_plan_sequence_matches_schedule():
+    from baselines.rollout import load_plan
+
+    plan = load_plan("along_rail")
+    seq = sequence_from_plan(plan)
+    sched = plan.grasp_schedule()
+    for h in HANDS:
+        assert [iv.t_start_s for iv in seq.intervals[h]] == [r["t_start_s"] for r in sched[h]]
+        assert [iv.graspable for iv in seq.intervals[h]] == [r["graspable_id"] for r in sched[h]]
+        assert seq.intervals[h][0].start == "start" and seq.intervals[h][-1].end == "end"
+    assert sum(seq.phase_durations_s().values()) == pytest.approx(plan.duration_s)
+
+
+def test_compare_end_to_end_reduced(tmp_path):
+    from train.compare import main
+
+    out = tmp_path / "cmp"
+    rc = main(["--tasks", "EvaHandrail-v0", "--seeds", "0", "--timesteps", "sac=200", "ppo=200",
+               "--runs", str(tmp_path / "runs"), "--out", str(out)])
+    assert rc == 0
+    text = (out / "report.md").read_text()
+    for section in ("## Setup", "## Headline", "## Summary", "## Per seed", "## Grasp timelines", "## Torso paths",
+                    "## Definitions"):
+        assert section in text
+    assert "Made by `python -m train.compare --tasks EvaHandrail-v0" in text
+    assert (out / "timelines_EvaHandrail-v0.png").stat().st_size > 10_000
+    assert (out / "paths_EvaHandrail-v0.png").stat().st_size > 10_000
+    rows = json.loads((out / "metrics.json").read_text())["rows"]
+    assert sorted(r["policy"] for r in rows) == ["expert", "plan", "ppo", "sac"]
+    expert = next(r for r in rows if r["policy"] == "expert")
+    # the executed expert follows the plan's grasp sequence (results/expert: within 2 cm of each point)
+    assert expert["iou_left"] > 0.7 and expert["iou_right"] > 0.7
+    assert expert["grasp_point_distance_m"] < 0.02
+    # the report's table carries the run's numbers
+    assert f"{1e3 * expert['final_position_error_m']:.1f}" in text
+    # a second run reuses the finished agents
+    assert main(["--tasks", "EvaHandrail-v0", "--seeds", "0", "--timesteps", "sac=200", "ppo=200",
+                 "--runs", str(tmp_path / "runs"), "--out", str(out)]) == 0
+    assert "reused" in (out / "report.md").read_text()
+
+
+def test_compare_rejects_bad_arguments(capsys):
+    from train.compare import main
+
+    assert main(["--tasks", "EvaReach-v0"]) == 2
+    assert "--tasks" in capsys.readouterr().err
+    assert main(["--timesteps", "sac:100"]) == 2
+    assert "ALGO=N" in capsys.readouterr().err

@@ -1,0 +1,460 @@
+"""The main job: learned and planned grasp sequences on the same tasks and seeds, and the report.
+
+    python -m train.compare [--budget small|full] [--tasks ID ...] [--seeds 0 1 2] [--algos sac ppo]
+                            [--timesteps ALGO=N ...] [--train-seed 0] [--runs runs/compare]
+                            [--out results/compare]
+
+Per task: the plan (``results/planner/<scenario>/plan.npz`` when present, else solved), the
+executed expert (:class:`baselines.expert.PlanExpert` with the task's tuned parameters), and per
+algorithm one agent trained with ``train.run.train`` in ``RUNS/<budget>/<task>/<algo>_s<train_seed>``
+(a finished run with the same number of steps there is loaded, not retrained). Expert and agents
+are evaluated on the same reset seeds with the same start perturbation
+(:class:`baselines.perturb.StartKick`, the expert benchmark's: a random torso twist within 1 cm/s
+and 0.01 rad/s). Writes ``OUT/report.md``, ``OUT/metrics.json``, ``OUT/metrics.csv`` and per task
+``OUT/timelines_<task>.png`` and ``OUT/paths_<task>.png``.
+
+Budgets: ``small`` trains SAC for 8,000 and PPO for 40,000 env steps (minutes on 2 cores: a smoke
+test of the pipeline, not a trained agent); ``full`` uses each algorithm's ``n_timesteps`` from
+train/hyperparams (the benchmark budgets).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from eva_gym.scenario import HANDS
+
+TASKS = {"EvaHandrail-v0": "along_rail", "EvaMultiHandrail-v0": "multi_rail"}
+"""Crawl tasks and their built-in scenarios (baselines.rollout.ENV_SCENARIO)."""
+SMALL_STEPS = {"sac": 8_000, "ppo": 40_000}
+"""--budget small: env steps per agent."""
+KICK = {"v_mps": 0.01, "w_radps": 0.01}
+"""Start perturbation of every evaluated episode (baselines.perturb.StartKick)."""
+POLICY_COLORS = {"plan": "k", "expert": "tab:blue", "sac": "tab:orange", "ppo": "tab:green"}
+SUMMARY_COLS = [("env success", "success", "rate"), ("at goal at end", "at_goal", "rate"),
+                ("time to goal (s)", "time_to_goal_s", ".2f"), ("final error (mm)", "final_position_error_mm", ".1f"),
+                ("final yaw error (rad)", "final_yaw_error_rad", ".3f"), ("grasps L/R", ("grasps_left", "grasps_right"), ".1f"),
+                ("matched grasp dist (mm)", "grasp_point_distance_mm", ".1f"), ("unmatched grasps", "unmatched_grasps", ".1f"),
+                ("IoU L/R", ("iou_left", "iou_right"), ".2f"), ("Eq. 9 force (N^2 s)", "eq9_force_N2s", ".4g"),
+                ("Eq. 9 velocity (m^2/s)", "eq9_velocity_m2ps", ".4g"), ("peak force (N)", "peak_contact_force_N", ".0f"),
+                ("effort ((N m)^2 s)", "effort_Nm2s", ".4g"),
+                ("double / single support (s)", ("double_support_s", "single_support_s"), ".2f")]
+POSITION_TOL_M, YAW_TOL_RAD = 0.03, 0.05
+"""The env's success tolerances (eva_gym.tasks), used for 'at goal at end' (no speed condition)."""
+
+
+def parse_steps(items: list[str], algos: list[str]) -> dict:
+    """ALGO=N overrides of the per-agent budget."""
+    out = {}
+    for it in items:
+        if "=" not in it:
+            raise ValueError(f"--timesteps: expected ALGO=N (e.g. sac=2000), got {it!r}")
+        a, n = it.split("=", 1)
+        if a not in algos:
+            raise ValueError(f"--timesteps: algo {a!r} is not among --algos {algos}")
+        try:
+            out[a] = int(n)
+        except ValueError:
+            raise ValueError(f"--timesteps: {it!r}: N must be an integer") from None
+        if out[a] < 1:
+            raise ValueError(f"--timesteps: {it!r}: N must be >= 1")
+    return out
+
+
+def agent_steps(algo: str, env_id: str, budget: str, overrides: dict) -> int:
+    """Env steps for one agent under a budget."""
+    if algo in overrides:
+        return overrides[algo]
+    if budget == "small":
+        return SMALL_STEPS[algo]
+    from train.config import resolve
+
+    return int(resolve(algo, env_id)["n_timesteps"])
+
+
+def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path) -> dict:
+    """Train the agent, or reuse a finished run with the same steps; returns its facts and policy."""
+    from train.evaluation import sb3_policy
+    from train.run import RunSpec, load_run, train
+
+    cfg_path = run_dir / "config.yml"
+    reused = cfg_path.exists() and yaml.safe_load(cfg_path.read_text()).get("timesteps") == steps
+    if not reused:
+        small = steps <= 50_000
+        # periodic evaluation is the learning curve; a small run only needs its start and end points
+        train(RunSpec(algo, env_id, steps, seed, run_dir, eval_freq=steps if small else max(steps // 10, 1),
+                      eval_episodes=2 if small else 10, progress_bar=False))
+    model, vecnorm, cfg = load_run(run_dir)
+    act = sb3_policy(model, vecnorm)
+    return {"algo": algo, "steps": steps, "seed": seed, "run": str(run_dir), "reused": bool(reused),
+            "train_wall_time_s": float(cfg["wall_time_s"]), "policy": lambda obs, info: act(obs)}
+
+
+def _derived(row: dict) -> dict:
+    row["final_position_error_mm"] = 1e3 * row["final_position_error_m"]
+    d = row.get("grasp_point_distance_m", np.nan)
+    row["grasp_point_distance_mm"] = 1e3 * d if d is not None else np.nan
+    row["single_support_s"] = row["left_support_s"] + row["right_support_s"]
+    row["at_goal"] = bool(row["final_position_error_m"] <= POSITION_TOL_M and row["final_yaw_error_rad"] <= YAW_TOL_RAD)
+    return row
+
+
+def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, steps_over: dict, train_seed: int,
+                  runs: Path) -> dict:
+    """Plan, expert and agents on one task: metric rows, sequences and paths per policy and seed."""
+    import gymnasium as gym
+
+    import eva_gym  # noqa: F401
+    from baselines.expert import PlanExpert
+    from baselines.perturb import StartKick
+    from baselines.rollout import expert_params, load_plan
+
+    from .grasps import sequence_from_plan
+    from .metrics import plan_metrics, record_episode, rollout_metrics
+
+    scen = TASKS[env_id]
+    t0 = time.perf_counter()
+    cached = (Path(__file__).resolve().parent.parent / "results" / "planner" / scen / "plan.npz").exists()
+    plan = load_plan(scen)
+    plan_seq = sequence_from_plan(plan)
+    plan_row = _derived(plan_metrics(plan))
+    plan_wall = time.perf_counter() - t0
+    rows, seqs, paths = [], {"plan": plan_seq}, {}
+    for s in seeds:
+        rows.append({"task": env_id, "policy": "plan", "seed": s, **plan_row})
+
+    agents = {}
+    for algo in algos:
+        steps = agent_steps(algo, env_id, budget, steps_over)
+        agents[algo] = get_agent(algo, env_id, steps, train_seed, runs / budget / env_id / f"{algo}_s{train_seed}")
+
+    env = StartKick(gym.make(env_id), **KICK)
+    eval_wall = {}
+    try:
+        policies = {"expert": None, **{a: agents[a]["policy"] for a in algos}}
+        for name, pol in policies.items():
+            t1 = time.perf_counter()
+            for s in seeds:
+                if name == "expert":
+                    ex = PlanExpert(plan, env, expert_params(scen))
+                    rec = record_episode(env, ex, s, on_reset=ex.reset)
+                else:
+                    rec = record_episode(env, pol, s)
+                rows.append({"task": env_id, "policy": name, "seed": s, **_derived(rollout_metrics(rec, plan_seq))})
+                seqs[(name, s)] = rec.grasps
+                paths[(name, s)] = rec.torso_position_W[:, :2]
+            eval_wall[name] = time.perf_counter() - t1
+    finally:
+        env.close()
+    facts = {"scenario": scen, "plan_cached": cached, "plan_wall_s": plan_wall, "plan_status": plan.status.get("reason"),
+             "agents": {a: {k: v for k, v in agents[a].items() if k != "policy"} for a in algos},
+             "eval_wall_s": eval_wall}
+    return {"rows": rows, "seqs": seqs, "paths": paths, "plan": plan, "facts": facts}
+
+
+# ---------------------------------------------------------------------- figures
+def _rail_colors(n: int):
+    import matplotlib.pyplot as plt
+
+    cmap = plt.get_cmap("tab10")
+    return [cmap(i % 10) for i in range(n)]
+
+
+def draw_timelines(env_id: str, res: dict, seed: int, policies: list[str], out: Path) -> Path:
+    """The paper's grasp bands: one row per hand per policy, coloured by rail, on one seed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plan = res["plan"]
+    colors = _rail_colors(len(plan.scenario.handrails))
+    rows = [(p, h) for p in policies for h in HANDS]
+    fig, ax = plt.subplots(figsize=(9, 0.42 * len(rows) + 1.2))
+    T = plan.duration_s
+    for i, (p, h) in enumerate(rows):
+        seq = res["seqs"]["plan"] if p == "plan" else res["seqs"][(p, seed)]
+        y = len(rows) - 1 - i
+        for iv in seq.intervals[h]:
+            c = "0.6" if iv.graspable < 0 else colors[iv.graspable]
+            ax.broken_barh([(iv.t_start_s, iv.duration_s)], (y - 0.38, 0.76), facecolors=c,
+                           edgecolors="k" if iv.end == "slip" else "none", hatch="//" if iv.end == "slip" else None)
+            if iv.duration_s > 0.35:
+                ax.text(iv.t_start_s + iv.duration_s / 2, y, f"r{iv.graspable} s={iv.s_m:.2f}", ha="center",
+                        va="center", fontsize=6)
+        if seq.duration_s < T - 1e-6:
+            ax.plot([seq.duration_s] * 2, [y - 0.45, y + 0.45], "r-", lw=1.5)
+    ax.set_yticks(range(len(rows)), [f"{p} {h}" for p, h in reversed(rows)])
+    ax.set(xlim=(0, T), xlabel="t (s)", title=f"{env_id}: held intervals per hand (colour = rail, "
+           f"label = rail and arc length s in m; red tick = episode end), seed {seed}")
+    ax.title.set_fontsize(9)
+    fig.tight_layout()
+    path = out / f"timelines_{env_id}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def draw_paths(env_id: str, res: dict, seeds: list[int], policies: list[str], out: Path) -> Path:
+    """Torso origin paths from above (world x, y), with the rails and each policy's grasp points."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from baselines.planner.plan import rot_matrices
+
+    plan = res["plan"]
+    sc = plan.scenario
+    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    for i, rail in enumerate(sc.handrails):
+        a, b = rail.axis_W(sc.surface)
+        ax.plot([a[0], b[0]], [a[1], b[1]], "-", color="0.75", lw=6, solid_capstyle="round", zorder=0)
+        ax.text(a[0], a[1] + 0.03, f"rail {i}", fontsize=7, color="0.4")
+    S = plan.sample_rate(100.0)
+    o = S["r"] - np.einsum("nij,j->ni", rot_matrices(S["rpy"]), plan.robot.com_offset_B)
+    marks = {"left": "^", "right": "v"}
+    for p in policies:
+        c = POLICY_COLORS.get(p, "tab:purple")
+        if p == "plan":
+            ax.plot(o[:, 0], o[:, 1], "-", color=c, lw=2, label="plan (torso origin)")
+            pts = [(h, iv.point_W) for h in HANDS for iv in res["seqs"]["plan"].intervals[h]]
+        else:
+            pts = []
+            for k, s in enumerate(seeds):
+                xy = res["paths"][(p, s)]
+                ax.plot(xy[:, 0], xy[:, 1], "-", color=c, lw=1, alpha=0.8, label=p if k == 0 else None)
+                pts += [(h, iv.point_W) for h in HANDS for iv in res["seqs"][(p, s)].intervals[h]]
+        for h, q in pts:
+            ax.plot(q[0], q[1], marks[h], color=c, ms=7 if p == "plan" else 5, mfc="none" if p == "plan" else c,
+                    alpha=1.0 if p == "plan" else 0.6)
+    g = plan.robot.torso_position_W(sc.goal, sc.surface)
+    st = plan.robot.torso_position_W(sc.start, sc.surface)
+    ax.plot(*st[:2], "ks", ms=8, mfc="none", label="start")
+    ax.plot(*g[:2], "k*", ms=12, label="goal")
+    ax.plot([], [], "k^", mfc="none", label="left grasp point")
+    ax.plot([], [], "kv", mfc="none", label="right grasp point")
+    ax.set(xlabel="x (m, world)", ylabel="y (m, world)", title=f"{env_id}: torso paths from above, seeds {seeds}")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    path = out / f"paths_{env_id}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------------- tables and report
+def _mean(rows: list[dict], key: str) -> float:
+    v = [float(r[key]) for r in rows if r.get(key) is not None and np.isfinite(float(r[key]))]
+    return float(np.mean(v)) if v else np.nan
+
+
+def _fmt(x: float, f: str) -> str:
+    return "n/a" if x is None or not np.isfinite(x) else format(x, f)
+
+
+def summary_table(rows: list[dict], policies: list[str]) -> list[str]:
+    head = "| policy | " + " | ".join(c[0] for c in SUMMARY_COLS) + " |"
+    lines = [head, "|" + "---|" * (len(SUMMARY_COLS) + 1)]
+    for p in policies:
+        mine = [r for r in rows if r["policy"] == p]
+        cells = []
+        for _, key, f in SUMMARY_COLS:
+            if f == "rate":
+                cells.append(f"{sum(bool(r[key]) for r in mine)}/{len(mine)}")
+            elif isinstance(key, tuple):
+                cells.append(" / ".join(_fmt(_mean(mine, k), f) for k in key))
+            else:
+                cells.append(_fmt(_mean(mine, key), f))
+        lines.append(f"| {p} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def per_seed_table(rows: list[dict]) -> list[str]:
+    cols = [("success", None), ("failure", None), ("episode_time_s", ".2f"), ("final_position_error_mm", ".1f"),
+            ("final_yaw_error_rad", ".3f"), ("grasps_left", "d"), ("grasps_right", "d"), ("grasp_point_distance_mm", ".1f"), ("unmatched_grasps", "d"),
+            ("iou_left", ".2f"), ("iou_right", ".2f"), ("eq9_force_N2s", ".4g"), ("eq9_velocity_m2ps", ".4g"),
+            ("peak_contact_force_N", ".0f"), ("effort_Nm2s", ".4g"), ("double_support_s", ".2f"), ("none_support_s", ".2f")]
+    lines = ["| policy | seed | " + " | ".join(c for c, _ in cols) + " |", "|" + "---|" * (len(cols) + 2)]
+    for r in rows:
+        cells = []
+        for c, f in cols:
+            v = r.get(c)
+            cells.append(str(v) if f is None else _fmt(float(v), f) if f != "d" else str(int(v)))
+        lines.append(f"| {r['policy']} | {r['seed']} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def headline(results: dict, algos: list[str]) -> list[str]:
+    """Three sentences from the run's numbers (means over seeds)."""
+    out = []
+    parts1, parts2, parts3 = [], [], []
+    for env_id, res in results.items():
+        rows = res["rows"]
+        by = {p: [r for r in rows if r["policy"] == p] for p in ["plan", "expert", *algos]}
+        n = len(by["expert"])
+        succ = lambda p, k="success": sum(bool(r[k]) for r in by[p])  # noqa: E731
+        fails = lambda p: sorted({r["failure"] for r in by[p] if r["failure"]})  # noqa: E731
+        res_of = lambda p: (f"{succ(p, 'at_goal')}/{n} ({succ(p)}/{n}; {_fmt(_mean(by[p], 'final_position_error_mm'), '.0f')} mm"  # noqa: E731
+                            + (f"; failures: {', '.join(fails(p))}" if fails(p) else "") + ")")
+        steps = ", ".join(f"{a.upper()} {res['facts']['agents'][a]['steps']:,} steps" for a in algos)
+        parts1.append(f"on {env_id} the executed expert ended within 3 cm and 0.05 rad of the goal on {res_of('expert')}, "
+                      + ", ".join(f"{a.upper()} on {res_of(a)}" for a in algos) + f" after {steps}")
+        iou = lambda p: 0.5 * (_mean(by[p], "iou_left") + _mean(by[p], "iou_right"))  # noqa: E731
+        g = lambda p: _mean(by[p], "grasps_left") + _mean(by[p], "grasps_right")  # noqa: E731
+        parts2.append(f"on {env_id} the plan makes {g('plan'):.0f} new grasps (both hands); the expert "
+                      f"{g('expert'):.1f} with timeline IoU {_fmt(iou('expert'), '.2f')} against the plan, "
+                      + ", ".join(f"{a.upper()} {g(a):.1f} (IoU {_fmt(iou(a), '.2f')})" for a in algos))
+        ratio = lambda p: _mean(by[p], "eq9_force_N2s") / _mean(by["plan"], "eq9_force_N2s")  # noqa: E731
+        parts3.append(f"on {env_id} the executed expert's Eq. 9 force term is {_fmt(ratio('expert'), '.3g')}x the plan's "
+                      f"(peak rail force {_fmt(_mean(by['expert'], 'peak_contact_force_N'), '.0f')} N against "
+                      f"{_fmt(_mean(by['plan'], 'peak_contact_force_N'), '.0f')} N planned), the agents' "
+                      + ", ".join(f"{a.upper()} {_fmt(ratio(a), '.2g')}x" for a in algos))
+    out.append("Success (at goal at end, then in brackets env success, which also asks for rest, and the mean final "
+               "error): " + "; ".join(parts1) + ".")
+    out.append("Grasp sequences: " + "; ".join(parts2) + ".")
+    out.append("Forces (rollout forces include the squeeze between two held hands, which the plan's do not): "
+               + "; ".join(parts3) + ".")
+    return out
+
+
+DEFINITIONS = """\
+- **env success**: the env terminated on its own success (torso within 3 cm and 0.05 rad of the goal,
+  slower than 0.05 m/s and 0.1 rad/s, a hand latched). **at goal at end**: within 3 cm and 0.05 rad
+  when the episode ended (no speed condition). For the plan both come from its solver status and its
+  boundary condition at T. **time to goal**: the time of the env's success (mean over the seeds that
+  succeeded; the plan's T by construction).
+- **final error**: torso position error at the episode's end (env), or the planned CoM's distance to the
+  goal CoM at T (plan). **final yaw error**: |yaw - goal yaw|.
+- **grasps L/R**: latches made during the episode per hand (the start grasps are not counted).
+- **matched grasp dist**: mean distance between the k-th new grasp point of a hand and the plan's k-th
+  (grasps due before the shorter of the two horizons); **unmatched grasps**: how many grasps one side
+  has that the other lacks.
+- **IoU L/R**: per hand |held(policy) and held(plan)| / |held(policy) or held(plan)| over [0, min(episode
+  end, T)].
+- **Eq. 9 force / velocity**: the two terms of the paper's Eq. 9 with the scenario's sigma weights,
+  sum over hands of the integral of sigma_f . f^2 (N^2 s; f the rail's force on the hand from the latch's
+  weld, world axes) and the integral of sigma_v . v^2 (m^2/s; v the system CoM velocity). Rollouts
+  sample once per env step (50 Hz), the plan at 1 kHz; the rollout's force includes the internal
+  (squeeze) force between two held hands, which Eq. 9's planned forces do not have.
+- **double / single support**: time with both hands held / exactly one; `none_support_s` (per seed):
+  neither (free flight).
+- **peak force**: max over time and hands of |f|. **effort**: integral of the sum of the 14 arm
+  actuator torques squared (data.actuator_force at each env step's end); the plan has no joint torques.
+"""
+
+
+def write_report(out: Path, results: dict, seeds: list[int], algos: list[str], budget: str, command: str,
+                 wall_s: float) -> Path:
+    policies = ["plan", "expert", *algos]
+    L = ["# Learned and planned grasp sequences", "",
+         f"Made by `{command}` in {wall_s:.0f} s on {os.cpu_count()} CPU cores. Every number below is this run's "
+         "(`metrics.json`, `metrics.csv`).", "", "## Setup", "",
+         f"- Budget `{budget}`; evaluation reset seeds {seeds}; every episode starts with "
+         f"`baselines.perturb.StartKick(v_mps={KICK['v_mps']}, w_radps={KICK['w_radps']})`; deterministic actions.",
+         "- Plan: the paper's optimizer (`baselines.planner`); expert: `baselines.expert.PlanExpert` with "
+         "`baselines.rollout.EXPERT_TUNING`."]
+    for env_id, res in results.items():
+        f = res["facts"]
+        L.append(f"- {env_id} (scenario `{f['scenario']}`): plan "
+                 f"{'loaded from results/planner/' + f['scenario'] + '/plan.npz' if f['plan_cached'] else 'solved in this run'}"
+                 f" ({f['plan_wall_s']:.1f} s).")
+        for a, ag in f["agents"].items():
+            L.append(f"  - {a.upper()}: {ag['steps']:,} env steps, train seed {ag['seed']}, `{ag['run']}` "
+                     f"({'reused' if ag['reused'] else 'trained in this run'}; training wall time {ag['train_wall_time_s']:.0f} s).")
+    L += ["", "## Headline", "", *headline(results, algos), "", "## Summary (means over seeds)", ""]
+    for env_id, res in results.items():
+        L += [f"### {env_id}", "", *summary_table(res["rows"], policies), ""]
+    L += ["## Per seed", ""]
+    for env_id, res in results.items():
+        L += [f"### {env_id}", "", *per_seed_table([r for r in res["rows"] if r["policy"] != "plan" or r["seed"] == seeds[0]]), ""]
+    L += ["## Grasp timelines", "",
+          f"The paper's bands, one row per hand per policy, seed {seeds[0]} (colour = rail; hatched = ended in a slip).", ""]
+    for env_id in results:
+        L += [f"![grasp timelines {env_id}](timelines_{env_id}.png)", ""]
+    L += ["## Torso paths", "", "From above, all seeds; rails grey; grasp points as triangles (left up, right down; "
+          "the plan's hollow).", ""]
+    for env_id in results:
+        L += [f"![torso paths {env_id}](paths_{env_id}.png)", ""]
+    L += ["## Definitions", "", DEFINITIONS]
+    path = out / "report.md"
+    path.write_text("\n".join(L))
+    return path
+
+
+def _jsonable(x):
+    if isinstance(x, (np.floating, float)):
+        return None if not np.isfinite(x) else float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    return x
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m train.compare", description=__doc__.splitlines()[0])
+    p.add_argument("--budget", choices=("small", "full"), default="small")
+    p.add_argument("--tasks", nargs="*", default=list(TASKS), help=f"task ids, of {list(TASKS)}")
+    p.add_argument("--seeds", nargs="*", type=int, default=[0, 1, 2], help="evaluation reset seeds")
+    p.add_argument("--algos", nargs="*", default=["sac", "ppo"], choices=["sac", "ppo"])
+    p.add_argument("--timesteps", nargs="*", default=[], metavar="ALGO=N", help="override the budget's steps per agent")
+    p.add_argument("--train-seed", type=int, default=0)
+    p.add_argument("--runs", type=Path, default=Path("runs/compare"))
+    p.add_argument("--out", type=Path, default=Path("results/compare"))
+    args = p.parse_args(argv)
+    try:
+        bad = [t for t in args.tasks if t not in TASKS]
+        if bad or not args.tasks:
+            raise ValueError(f"--tasks: expected one or more of {list(TASKS)}, got {args.tasks}")
+        if not args.seeds:
+            raise ValueError("--seeds: expected at least one seed")
+        if not args.algos:
+            raise ValueError("--algos: expected one or more of ['sac', 'ppo']")
+        steps_over = parse_steps(args.timesteps, args.algos)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    command = "python -m train.compare " + " ".join(argv if argv is not None else sys.argv[1:])
+    t0 = time.perf_counter()
+    args.out.mkdir(parents=True, exist_ok=True)
+    policies = ["plan", "expert", *args.algos]
+    results = {}
+    for env_id in args.tasks:
+        print(f"[compare] {env_id}", flush=True)
+        res = evaluate_task(env_id, args.seeds, args.algos, args.budget, steps_over, args.train_seed, args.runs)
+        draw_timelines(env_id, res, args.seeds[0], policies, args.out)
+        draw_paths(env_id, res, args.seeds, policies, args.out)
+        results[env_id] = res
+    wall = time.perf_counter() - t0
+    rows = [r for res in results.values() for r in res["rows"]]
+    seqs = {env: {(k if isinstance(k, str) else f"{k[0]}_seed{k[1]}"): v.to_dict() for k, v in res["seqs"].items()}
+            for env, res in results.items()}
+    (args.out / "metrics.json").write_text(json.dumps(_jsonable(
+        {"command": command.strip(), "wall_time_s": wall, "budget": args.budget, "seeds": args.seeds, "kick": KICK,
+         "rows": rows, "facts": {e: r["facts"] for e, r in results.items()}, "grasp_sequences": seqs}), indent=1))
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    with open(args.out / "metrics.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    report = write_report(args.out, results, args.seeds, args.algos, args.budget, command.strip(), wall)
+    print(f"[compare] wrote {report} in {wall:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
