@@ -1,14 +1,24 @@
-"""Planner speed and robustness: `planner_solve_time_s` (IPOPT time) and iterations per scenario,
-NLP size, densely checked max violation, and the success rate on random variants.
+"""Planner speed and robustness: `planner_solve_time_s` (IPOPT wall time, median of repeats) and
+`planner_solve_cpu_s` (its process time), iterations per scenario, NLP size, build time, the
+densely checked max violation, a warm-started replan, and the success rate on random variants.
 
-quick=True: consistency and along_rail only (well under a minute on 2 cores).
-quick=False: also multi_rail, surface with N = 2, 4, 6, and 50 random variants of consistency.
+Solve times are those of a cold IPOPT start (the plain seed), with the solver already built:
+the issue's targets (along_rail <= 0.6 s, multi_rail <= 1.0 s) are solve times; build time
+(CasADi expansion and exact Hessian, once per NLP structure and process) is reported apart,
+and `planner_total_time_s` is the end-to-end plan_scenario time of the first, building call.
+
+quick=True: consistency and along_rail (3 repeats), and a replan of consistency.
+quick=False: also multi_rail and surface with N = 2, 4, 6 (5 repeats), replans of along_rail and
+multi_rail, and 50 random variants each of along_rail and multi_rail
+(`planner_robustness_rate`): goal moved by up to 0.2 m along the rails and 0.02 m across, goal
+yaw drawn in [-0.3, 0.3] rad, every rail end moved by up to 0.05 m along and (unless a hand
+starts on it) 0.01 m across. Slow: a failing variant can take minutes (max_candidates NLPs).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from baselines.planner.solve import plan_scenario
+from baselines.planner.solve import plan_scenario, replan
 from eva_gym.scenario import load_scenario
 
 ROBUSTNESS_VARIANTS = 50
@@ -25,27 +35,75 @@ def _cases(quick: bool):
         yield f"surface_N{n}", load_scenario("surface").replace(grasps_per_hand=n)
 
 
-def robustness_variants(n: int = ROBUSTNESS_VARIANTS, seed: int = ROBUSTNESS_SEED):
-    """Seeded random variants of consistency: goal dx in [0.1, 0.4] m, dy in [-0.05, 0.05] m,
-    yaw in [-0.2, 0.2] rad, T in [4, 6] s."""
+def robustness_variants(base_name: str, n: int = ROBUSTNESS_VARIANTS, seed: int = ROBUSTNESS_SEED):
+    """Seeded random variants of a rail scenario: goal dx in [-0.2, 0.2] m, dy in [-0.02, 0.02] m,
+    yaw in [-0.3, 0.3] rad (the nominal goals turn by -0.25 and 0); each rail end moved by [-0.05, 0.05] m in x, and by [-0.01, 0.01] m
+    in y unless a hand starts on that rail."""
     rng = np.random.default_rng(seed)
-    base = load_scenario("consistency")
+    base = load_scenario(base_name)
+    held_y = _start_rail_y(base)
     for i in range(n):
-        dx, dy, yaw, T = rng.uniform(0.1, 0.4), rng.uniform(-0.05, 0.05), rng.uniform(-0.2, 0.2), rng.uniform(4.0, 6.0)
-        yield base.replace(name=f"consistency_var{i}", duration=float(T),
-                           goal={"position": [float(dx), float(dy)], "rpy": [0.0, 0.0, float(yaw)]})
+        dx, dy, yaw = rng.uniform(-0.2, 0.2), rng.uniform(-0.02, 0.02), rng.uniform(-0.3, 0.3)
+        g = base.goal
+        goal = {"position": [g.position[0] + dx, g.position[1] + dy],
+                "rpy": [g.rpy[0], g.rpy[1], yaw]}
+        rails = []
+        for r in base.handrails:
+            # A rail a hand starts on keeps its line (the start keyframe holds it there): only
+            # its ends move along it. Other rails also move across.
+            across = 0.0 if r.start[1] in held_y else 0.01
+            j = rng.uniform([-0.05, -across, -0.05, -across], [0.05, across, 0.05, across])
+            rails.append({"start": [r.start[0] + j[0], r.start[1] + j[1]],
+                          "end": [r.end[0] + j[2], r.end[1] + j[3]], "standoff": r.standoff})
+        yield base.replace(name=f"{base_name}_var{i}", goal=goal, handrails=rails)
+
+
+def _start_rail_y(sc) -> set:
+    """y of the rails the hands start on (straight rails along x in these scenarios)."""
+    from baselines.planner import constraints as C
+    from baselines.planner.solve import start_graspables
+    from eva_gym.robot import robot_info
+
+    sites = {g.gid: g for g in C.graspables(sc)}
+    start, _ = start_graspables(sc, robot_info(), sites)
+    return {sc.handrails[g].start[1] for g in start.values() if g >= 0}
+
+
+def robustness(base_name: str, n: int = ROBUSTNESS_VARIANTS) -> tuple[float, list]:
+    """(success rate, per-variant rows) over :func:`robustness_variants`."""
+    rows = []
+    for sc in robustness_variants(base_name, n):
+        res = plan_scenario(sc)
+        rows.append({"name": sc.name, "success": res.success, "iterations": res.iterations,
+                     "solve_time_s": res.solve_time_s, "solve_cpu_s": res.solve_cpu_s,
+                     "reason": res.reason[:300]})
+    return float(np.mean([r["success"] for r in rows])), rows
+
+
+def replan_mid(res, frac: float = 0.5) -> dict:
+    """Warm-started replan of a solved plan from its own state at frac * T."""
+    q = replan(res, frac * res.plan.duration_s)
+    a = q.attempts[-1] if q.attempts else {}
+    return {"success": q.success, "solve_time_s": a.get("solve_time_s", float("nan")),
+            "solve_cpu_s": a.get("solve_cpu_s", float("nan")), "iterations": a.get("iterations", 0)}
 
 
 def run(quick: bool) -> dict:
     """Solve the cases; returns benchmark keys -> {case: number} or a number."""
-    out = {k: {} for k in ("planner_solve_time_s", "planner_build_time_s", "planner_total_time_s",
-                           "planner_iterations", "planner_n_variables", "planner_n_constraints",
-                           "planner_max_violation", "planner_success")}
+    keys = ("planner_solve_time_s", "planner_solve_cpu_s", "planner_build_time_s", "planner_total_time_s",
+            "planner_iterations", "planner_n_variables", "planner_n_constraints", "planner_max_violation",
+            "planner_success", "planner_replan_time_s", "planner_replan_cpu_s", "planner_replan_iterations",
+            "planner_replan_success")
+    out = {k: {} for k in keys}
+    repeats = 3 if quick else 5
+    replan_cases = ("consistency",) if quick else ("consistency", "along_rail", "multi_rail")
     for name, sc in _cases(quick):
-        res = plan_scenario(sc)
-        out["planner_solve_time_s"][name] = res.solve_time_s
-        out["planner_build_time_s"][name] = float(sum(a["build_time_s"] for a in res.attempts))
+        res = plan_scenario(sc)          # builds the solver (first call in this process)
         out["planner_total_time_s"][name] = res.total_time_s
+        out["planner_build_time_s"][name] = float(sum(a["build_time_s"] for a in res.attempts))
+        runs = [res] + [plan_scenario(sc) for _ in range(repeats - 1)]
+        out["planner_solve_time_s"][name] = float(np.median([r.solve_time_s for r in runs]))
+        out["planner_solve_cpu_s"][name] = float(np.median([r.solve_cpu_s for r in runs]))
         out["planner_iterations"][name] = res.iterations
         last = res.attempts[-1] if res.attempts else {}
         out["planner_n_variables"][name] = last.get("n_variables", 0)
@@ -53,9 +111,14 @@ def run(quick: bool) -> dict:
         out["planner_max_violation"][name] = (max(res.plan.status["violations"].values())
                                               if res.success else float("nan"))
         out["planner_success"][name] = float(res.success)
+        if name in replan_cases and res.success:
+            rp = replan_mid(runs[-1])
+            out["planner_replan_time_s"][name] = rp["solve_time_s"]
+            out["planner_replan_cpu_s"][name] = rp["solve_cpu_s"]
+            out["planner_replan_iterations"][name] = rp["iterations"]
+            out["planner_replan_success"][name] = float(rp["success"])
     if not quick:
-        ok = [plan_scenario(sc).success for sc in robustness_variants()]
-        out["planner_robustness_rate"] = float(np.mean(ok))
+        out["planner_robustness_rate"] = {b: robustness(b)[0] for b in ("along_rail", "multi_rail")}
     return out
 
 

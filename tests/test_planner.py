@@ -139,7 +139,7 @@ def test_plan_save_load_round_trip_and_any_rate(consistency_result, tmp_path):
         np.testing.assert_allclose(a[k], b[k], atol=1e-12)
     assert back.grasp_schedule() == plan.grasp_schedule()
     s50 = plan.sample_rate(50.0)
-    assert len(s50["t"]) == int(plan.duration_s * 50) + 1 and np.allclose(np.diff(s50["t"]), 0.02)
+    assert len(s50["t"]) == int(np.floor(plan.duration_s * 50 + 1e-9)) + 1 and np.allclose(np.diff(s50["t"]), 0.02)
 
 
 def test_dense_check_catches_a_grasp_off_its_rail_and_a_force_over_the_limit(consistency_result):
@@ -210,3 +210,92 @@ def test_overlap_order_has_a_flight_between_the_swings():
         assert sum(1 for x in swings if x[0] == h) == 2
         seg_contact = np.array([tl.in_contact(k, h) for _, k, _ in tl.segments()])
         assert not tl.node_force_free(h, True)[np.flatnonzero(~seg_contact)].any()
+
+
+# ----------------------------------------------------------------------------- speed machinery
+def test_segment_function_jacobian_matches_finite_differences():
+    # The lifted dynamics (Eq. 6 closed form, lifted momentum, Hermite-Simpson attitude): CasADi's
+    # exact Jacobian against central differences at a random point.
+    import casadi as ca
+
+    from baselines.planner.formulation import _segment_function
+
+    rb = robot_info()
+    f = _segment_function(rb.total_mass_kg, rb.inertia_nominal_B, (1, 1, 0), (1, 1, 1), 2, 1e-3, 0.1)
+    rng = np.random.default_rng(0)
+    args = [rng.normal(scale=0.3, size=f.size_in(i)) for i in range(f.n_in())]
+    args[6] = np.array([[0.4]])          # h, s
+    args[7] = np.array([[1.0], [1.0]])   # both hands in contact
+    z = ca.vertcat(*[ca.vec(ca.SX.sym(f"a{i}", *f.size_in(i))) for i in range(f.n_in())])
+    parts, k = [], 0
+    for i in range(f.n_in()):
+        n = f.numel_in(i)
+        parts.append(ca.reshape(z[k:k + n], *f.size_in(i)))
+        k += n
+    out = f(*parts)
+    g = ca.vertcat(out[0], out[1])
+    jac = ca.Function("j", [z], [ca.jacobian(g, z), g])
+    z0 = np.concatenate([np.asarray(a, float).ravel(order="F") for a in args])
+    J, _ = (np.asarray(v) for v in jac(z0))
+    eps = 1e-6
+    for col in rng.choice(len(z0), 25, replace=False):
+        zp, zm = z0.copy(), z0.copy()
+        zp[col] += eps
+        zm[col] -= eps
+        fd = (np.asarray(jac(zp)[1]) - np.asarray(jac(zm)[1])).ravel() / (2 * eps)
+        np.testing.assert_allclose(J[:, col], fd, rtol=1e-5, atol=1e-6)
+
+
+def test_solver_is_built_once_per_structure():
+    from baselines.planner import formulation as F
+
+    prm = PlannerParameters(first_hand="right", max_candidates=1)
+    sc = load_scenario("consistency")
+    first = plan_scenario(sc, prm)
+    assert first.success, first.reason
+    n_cached = len(F._SOLVER_CACHE)
+    moved = sc.replace(goal={"position": [sc.goal.position[0] - 0.04, sc.goal.position[1] + 0.01], "rpy": [0.0, 0.0, 0.1]})
+    res = plan_scenario(moved, prm)
+    assert res.success, res.reason
+    assert res.warm[0].structure_key() == first.warm[0].structure_key()
+    assert len(F._SOLVER_CACHE) == n_cached            # same structure: no new solver
+    S = res.plan.sample(np.array([res.plan.duration_s]))
+    np.testing.assert_allclose(S["rpy"][0, 2], 0.1, atol=1e-6)
+
+
+def test_replan_from_mid_plan_state_keeps_the_state_and_the_constraints(consistency_result):
+    from baselines.planner.solve import replan
+
+    plan = consistency_result.plan
+    t = 0.5 * plan.duration_s
+    q = replan(consistency_result, t)
+    assert q.success, q.reason
+    t_n = q.plan.status["replan_from_s"]
+    assert t <= t_n < plan.duration_s
+    a, b = plan.sample(np.array([t_n])), q.plan.sample(np.array([t_n]))
+    for k in ("r", "v", "L", "rpy"):
+        np.testing.assert_allclose(b[k], a[k], atol=1e-9)
+    # the committed past is unchanged, the future is densely feasible
+    early = np.linspace(0.0, 0.9 * t_n, 50)
+    np.testing.assert_allclose(q.plan.sample(early)["r"], plan.sample(early)["r"], atol=1e-9)
+    assert max(q.plan.violations(t_from_s=t_n + 1e-3).values()) <= plan.params.violation_tol
+    assert q.attempts[0]["iterations"] < consistency_result.attempts[-1]["iterations"]
+
+
+def test_replan_refuses_bad_requests_with_a_reason(consistency_result):
+    from baselines.planner.solve import PlanResult, replan
+
+    q = replan(consistency_result, 0.5, {"omega": [0, 0, 0]})
+    assert not q.success and "omega" in q.reason and "rpy" in q.reason
+    q = replan(consistency_result, 10 * consistency_result.plan.duration_s)
+    assert not q.success and "no segment" in q.reason
+    assert not replan(PlanResult(False, "x"), 0.5).success
+
+
+def test_solver_parameters_are_checked():
+    with pytest.raises(PlannerParameterError, match="mu_strategy.*adaptive, monotone"):
+        PlannerParameters(mu_strategy="fast")
+    with pytest.raises(PlannerParameterError, match="mu_oracle"):
+        PlannerParameters(mu_oracle="guess")
+    with pytest.raises(PlannerParameterError, match="mumps_pivot_order"):
+        PlannerParameters(mumps_pivot_order=1)

@@ -12,6 +12,17 @@ angular momentum (closed-form integrals of the force polynomials); the attitude 
 friction pyramid holds for every t. The NLP is written in CasADi MX with one mapped SX segment
 function and expanded to SX for IPOPT with the exact Hessian.
 
+Speed (see results/planner/README.md for the numbers):
+- lifting: the angular momentum at every half sample and the attitude at every sample midpoint
+  are variables tied to their expressions by equalities, so the attitude collocation and the
+  box see plain variables; the exact Hessian became ~4x cheaper per segment (more variables,
+  much sparser second derivatives);
+- Eq. 13 is imposed at the sample boundaries and midpoints (every ~0.05 s, the paper's density);
+- scenario numbers that do not change the NLP's structure (start holds, rail geometry, contact
+  frames) are NLP parameters and T, start, goal and rail lengths are bounds, so one built solver
+  (cached per structure key, :meth:`Formulation.structure_key`) serves every variant of a task;
+- IPOPT's adaptive barrier (LOQO oracle) and MUMPS with AMD ordering: see PlannerParameters.
+
 Limits of this formulation (by design, documented):
 - swings never overlap (no flight phase) and alternate between hands; the event order is the
   discrete choice, not an NLP variable. A task that needs a flight (e.g. surface with N = 2:
@@ -26,6 +37,8 @@ Limits of this formulation (by design, documented):
 """
 from __future__ import annotations
 
+import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -98,6 +111,11 @@ def seed_durations(tl: Timeline, T: float, prm: PlannerParameters) -> np.ndarray
     return np.where(kinds == "swing", sw, ds).astype(float)
 
 
+SOLVER_CACHE_SIZE = 16
+"""Built IPOPT solvers kept per process (least recently used dropped first)."""
+_SOLVER_CACHE: "OrderedDict[tuple, tuple]" = OrderedDict()
+
+
 class _Nlp:
     """Flat variable and constraint bookkeeping with names (for diagnosing a failed solve)."""
 
@@ -106,6 +124,18 @@ class _Nlp:
         self.g, self.lbg, self.ubg, self.gname = [], [], [], []
         self.slices = {}
         self._n = 0
+        self._index = {}
+        self.grows = {}
+        self.p, self.p_val = [], []
+
+    def par(self, name, value):
+        """A numeric datum of the scenario (start hold, rail geometry, contact frame) as an NLP
+        parameter: scenarios of the same structure then share one built solver."""
+        value = np.asarray(value, float)
+        v = ca.MX.sym(name, *value.shape) if value.ndim == 2 else ca.MX.sym(name, value.size)
+        self.p.append(ca.vec(v))
+        self.p_val.append(value.ravel(order="F"))
+        return v
 
     def var(self, name, n, lb, ub, x0):
         v = ca.MX.sym(name, n)
@@ -114,8 +144,15 @@ class _Nlp:
         self.ubx.append(np.broadcast_to(np.asarray(ub, float), (n,)).copy())
         self.x0.append(np.broadcast_to(np.asarray(x0, float), (n,)).copy())
         self.slices[name] = slice(self._n, self._n + n)
+        self._index[name] = len(self.x) - 1
         self._n += n
         return v
+
+    def set_x0(self, name, values):
+        """Replace the initial guess of variable ``name`` (flat, in its layout)."""
+        i = self._index[name]
+        self.x0[i] = np.asarray(values, float).ravel().copy()
+        assert self.x0[i].shape == self.lbx[i].shape, name
 
     def con(self, name, expr, lb, ub):
         expr = ca.vec(ca.MX(expr)) if not isinstance(expr, ca.MX) else ca.vec(expr)
@@ -125,6 +162,7 @@ class _Nlp:
         self.g.append(expr)
         self.lbg.append(np.broadcast_to(np.asarray(lb, float), (n,)).copy())
         self.ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).copy())
+        self.grows[name] = slice(len(self.gname), len(self.gname) + n)
         self.gname += [name] * n
 
 
@@ -142,6 +180,12 @@ class Solution:
     n_constraints: int
     values: dict = field(default_factory=dict)
     worst_constraint: str = ""
+    solve_cpu_s: float = float("nan")
+    """CPU seconds of the IPOPT call (process time: robust against other load on the machine)."""
+    x: np.ndarray | None = None
+    """The flat primal solution and IPOPT's multipliers (for a warm-started replan)."""
+    lam_x: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
 
 
 def _sparse(a) -> ca.DM:
@@ -166,6 +210,8 @@ def _segment_function(mass: float, M: np.ndarray, wf, wv, substeps: int, f_reg: 
     pl, pr = ca.SX.sym("pl", 3), ca.SX.sym("pr", 3)
     h, c = ca.SX.sym("h"), ca.SX.sym("c", 2)
     TH = ca.SX.sym("th", 3, substeps + 1)               # attitude at the sample boundaries
+    LS = ca.SX.sym("Ls", 3, 2 * substeps - 1)           # momentum at the interior half-substep points
+    TM = ca.SX.sym("tm", 3, substeps)                   # attitude at the sample midpoints
     Minv = ca.DM(np.linalg.inv(M))
     hands = [(fl, pl, c[0]), (fr, pr, c[1])]
 
@@ -199,26 +245,42 @@ def _segment_function(mass: float, M: np.ndarray, wf, wv, substeps: int, f_reg: 
 
     r1, v1 = linear(1.0)
     defects = [x1[0:3] - r1, x1[3:6] - v1, x1[6:9] - momentum(1.0)]
-    r_sub = []
+    # Lifted momentum: L at every interior half-substep point is a variable tied to the exact
+    # torque integral by a (bilinear-ish) equality; the attitude collocation then depends on
+    # (theta, L) only. Without the lift the collocation composes the rotation with the whole
+    # torque integral and its exact Hessian is dense over the segment's ~60 variables (about
+    # 200k SX instructions per segment, 80 % of IPOPT's time on along_rail).
+    n_half = 2 * substeps
+    Lpt = [x0[6:9]] + [LS[:, k] for k in range(n_half - 1)] + [x1[6:9]]
+    for k in range(n_half - 1):
+        defects.append(LS[:, k] - momentum((k + 1) / n_half))
+    r_sub, mid = [], []
     hs = h / substeps
     # Hermite-Simpson collocation of the attitude between consecutive sample boundaries
     # (4th order like RK4, but no nested stages: a much smaller exact Hessian).
-    g_col = [thdot(TH[:, i], momentum(i / substeps)) for i in range(substeps + 1)]
+    g_col = [thdot(TH[:, i], Lpt[2 * i]) for i in range(substeps + 1)]
     for i in range(substeps):
-        s0, s1 = i / substeps, (i + 1) / substeps
+        s1 = (i + 1) / substeps
+        # The midpoint attitude is lifted too (TM): the box at the midpoint then sees a plain
+        # variable, not the collocation's nested rotation.
         th_m = 0.5 * (TH[:, i] + TH[:, i + 1]) + hs / 8 * (g_col[i] - g_col[i + 1])
-        g_m = thdot(th_m, momentum(0.5 * (s0 + s1)))
+        defects.append(TM[:, i] - th_m)
+        g_m = thdot(TM[:, i], Lpt[2 * i + 1])
         defects.append(TH[:, i + 1] - TH[:, i] - hs / 6 * (g_col[i] + 4 * g_m + g_col[i + 1]))
+        mid.append(linear((i + 0.5) / substeps)[0])
         if i < substeps - 1:
             r_sub.append(linear(s1)[0])
     J = 0
     for s, wq in zip(GAUSS_S, GAUSS_W):
         _, vs = linear(s)
         fs = [ci * force(fv, s) for fv, _, ci in hands]
-        J = J + h * wq * (eq9_integrand(fs, vs, wf, wv) + f_reg * sum(ca.sumsqr(f) for f in fs)
-                          + l_reg * ca.sumsqr(momentum(float(s))))
+        J = J + h * wq * (eq9_integrand(fs, vs, wf, wv) + f_reg * sum(ca.sumsqr(f) for f in fs))
+    # |L|^2 regulariser by Simpson's rule on the lifted points (a regulariser: exactness is moot).
+    for i in range(substeps):
+        J = J + l_reg * hs / 6 * (ca.sumsqr(Lpt[2 * i]) + 4 * ca.sumsqr(Lpt[2 * i + 1]) + ca.sumsqr(Lpt[2 * i + 2]))
     r_sub = ca.horzcat(*r_sub) if r_sub else ca.SX(3, 0)
-    return ca.Function("segment", [x0, x1, fl, fr, pl, pr, h, c, TH], [ca.vertcat(*defects), J, r_sub])
+    return ca.Function("segment", [x0, x1, fl, fr, pl, pr, h, c, TH, LS, TM],
+                       [ca.vertcat(*defects), J, r_sub, ca.horzcat(*mid)])
 
 
 def _box_function(com_offset_B, p_bar_B) -> ca.Function:
@@ -231,8 +293,6 @@ class Formulation:
 
     def __init__(self, scenario: Scenario, robot: RobotInfo, prm: PlannerParameters,
                  cand: Candidate, grasp_sites: dict):
-        import time
-
         t_build = time.perf_counter()
         self.sc, self.robot, self.prm, self.cand = scenario, robot, prm, cand
         self.sites = grasp_sites
@@ -300,14 +360,16 @@ class Formulation:
             for j, gid in enumerate(cand.rails[h]):
                 g = grasp_sites[gid]
                 if j == 0:
-                    self.P[h].append(ca.MX(ca.DM(bnd.p_start_W[h])))
+                    self.P[h].append(nlp.par(f"p_start_{h}", bnd.p_start_W[h]))
                     continue
                 seed = cand.seed_points[h][j]
                 if g.is_rail:
                     s0, _ = g.project(seed, prm.rail_end_margin_m)
                     lo, hi = prm.rail_end_margin_m, max(prm.rail_end_margin_m, g.length_m - prm.rail_end_margin_m)
                     sv = nlp.var(f"s_{h}_{j}", 1, lo, hi, s0)
-                    self.P[h].append(ca.DM(g.a_W) + sv * ca.DM(g.axis_W))
+                    a_p = nlp.par(f"rail_a_{h}_{j}", g.a_W)
+                    ax_p = nlp.par(f"rail_axis_{h}_{j}", g.axis_W)
+                    self.P[h].append(a_p + sv * ax_p)
                 else:
                     sv = nlp.var(f"xy_{h}_{j}", 2, -np.inf, np.inf, seed[:2])
                     self.P[h].append(C.surface_point(scenario, sv))
@@ -363,7 +425,7 @@ class Formulation:
             return out
 
         # ---------------------------------------------------------------- timing
-        nlp.con("duration", ca.sum1(dT) - T, 0.0, 0.0)
+        nlp.con("duration", ca.sum1(dT), T, T)
         Ssel = np.zeros((n_seg, tl.n_intervals))
         Ssel[np.arange(n_seg), seg_k] = 1.0 / seg_n
         hseg = ca.mtimes(_sparse(Ssel), dT).T          # 1 x n_seg
@@ -378,8 +440,12 @@ class Formulation:
         cflags = ca.DM(np.vstack([contact["left"], contact["right"]]))
         fmap = seg_fun.map(n_seg)
         TH_seg = ca.horzcat(*[TH[:, j * substeps:(j + 1) * substeps + 1] for j in range(n_seg)])
-        defect, Jseg, r_sub = fmap(X[:, :-1], X[:, 1:], fpack["left"], fpack["right"],
-                                   pseg["left"], pseg["right"], hseg, cflags, TH_seg)
+        n_ls = 2 * substeps - 1
+        LS = nlp.var("LS", 3 * n_ls * n_seg, -np.inf, np.inf, 0.0)
+        TM0 = 0.5 * (TH0[:-1] + TH0[1:])
+        TM = ca.reshape(nlp.var("TM", 3 * n_seg * substeps, -np.inf, np.inf, TM0.ravel()), 3, n_seg * substeps)
+        defect, Jseg, r_sub, mid = fmap(X[:, :-1], X[:, 1:], fpack["left"], fpack["right"],
+                                   pseg["left"], pseg["right"], hseg, cflags, TH_seg, ca.reshape(LS, 3, n_ls * n_seg), TM)
         nlp.con("dyn", defect, 0.0, 0.0)
 
         # ---------------------------------------------------------------- kinematics (Eq. 13, 20)
@@ -402,6 +468,15 @@ class Formulation:
             p_all = hand_pos(h, seg_k[th_seg], (seg_m[th_seg] + th_s) / seg_n[th_seg])
             res = box.map(n_th)(TH, r_all, p_all)
             nlp.con(f"box_{h}", res, np.tile(-eps + prm.box_margin_m, n_th), np.tile(eps - prm.box_margin_m, n_th))
+            # Eq. 13 also at every sample interval's midpoint (the paper checks the box every
+            # 0.05 s, twice the dynamics rate): the Hermite-Simpson midpoint attitude and the
+            # exact CoM there are outputs of the segment function.
+            n_mid = n_seg * substeps
+            mid_seg = np.repeat(np.arange(n_seg), substeps)
+            mid_s = np.tile((np.arange(substeps) + 0.5) / substeps, n_seg)
+            p_mid = hand_pos(h, seg_k[mid_seg], (seg_m[mid_seg] + mid_s) / seg_n[mid_seg])
+            res = box.map(n_mid)(TM, mid, p_mid)
+            nlp.con(f"box_mid_{h}", res, np.tile(-eps + prm.box_margin_m, n_mid), np.tile(eps - prm.box_margin_m, n_mid))
         sf = scenario.surface
         clear = r_all[2, :] - sf.height - sf.slope[0] * r_all[0, :] - sf.slope[1] * r_all[1, :]
         nlp.con("safety_distance", clear, robot.safety_distance_m + prm.safety_margin_m, np.inf)
@@ -422,7 +497,9 @@ class Formulation:
                     pts = ca.horzcat(P1[:, cols.tolist()], P2[:, cols.tolist()])
                     if nodes:
                         pts = ca.horzcat(pts, self.F[h][:, nodes])
-                    g = ca.mtimes(_sparse(A), pts)
+                    if A.shape[0]:
+                        A = nlp.par(f"force_rows_{h}_{j}", A)
+                    g = ca.mtimes(A, pts)
                     nlp.con(f"force_limit_{h}", g, -np.inf, np.tile(bb[:, None], (1, g.shape[1])).ravel(order="F"))
 
         # ---------------------------------------------------------------- cost
@@ -433,15 +510,29 @@ class Formulation:
             for h in HANDS:
                 J = J + prm.force_rate_weight * ca.sum1(ca.sum2(ca.repmat(hseg, 3, 1) * self.D[h][:, :-1] ** 2))
         self.J, self.X, self.dT = J, X, dT
+        self.n_seg, self.n_ls, self.n_dyn_rows = n_seg, n_ls, defect.shape[0]
         self.build_time_s = time.perf_counter() - t_build
 
-    # ------------------------------------------------------------------ solve
-    def solve(self) -> Solution:
-        import time
+    def structure_key(self) -> str:
+        """Everything the NLP's symbolic structure depends on. Scenario data that only changes
+        numbers (start and goal, T, rail geometry and lengths, contact frames) are bounds, the
+        initial guess or NLP parameters, so variants of one task share a built solver."""
+        sc, tl = self.sc, self.tl
+        kinds = {h: tuple(self.sites[g].is_rail for g in self.cand.rails[h]) for h in HANDS}
+        return repr((sorted(self.prm.to_dict().items()), tl.to_dict(), self.substeps, kinds,
+                     sc.surface.to_dict(), sc.weights.to_dict(), self.robot.total_mass_kg,
+                     np.round(self.robot.inertia_nominal_B, 12).tolist(), len(self.nlp.p_val)))
 
+    def _solver(self, warm: bool):
+        """The IPOPT solver of this structure, built once per process (the build, CasADi's
+        expansion and exact Hessian, costs seconds; a cached solve starts at once)."""
+        key = (self.structure_key(), warm)
+        hit = _SOLVER_CACHE.get(key)
+        if hit is not None:
+            _SOLVER_CACHE.move_to_end(key)
+            return hit, 0.0
         nlp, prm = self.nlp, self.prm
-        x = ca.vertcat(*nlp.x)
-        g = ca.vertcat(*nlp.g)
+        x, g, p = ca.vertcat(*nlp.x), ca.vertcat(*nlp.g), ca.vertcat(*nlp.p)
         opts = {
             "ipopt.max_cpu_time": float(prm.max_cpu_time_s),
             "ipopt.max_iter": int(prm.max_iter),
@@ -449,23 +540,62 @@ class Formulation:
             "ipopt.acceptable_tol": float(prm.acceptable_tol),
             "ipopt.print_level": int(prm.print_level),
             "ipopt.linear_solver": "mumps",
+            "ipopt.mumps_pivot_order": int(prm.mumps_pivot_order),
+            "ipopt.mu_strategy": prm.mu_strategy,
+            "ipopt.mu_oracle": prm.mu_oracle,
             "ipopt.sb": "yes",
             "ipopt.hessian_approximation": prm.hessian,
             "expand": True,
             "print_time": False,
         }
+        if warm:
+            # A replan starts next to its optimum: keep the previous multipliers and a small
+            # barrier, and do not push the warm point away from the bounds.
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
+                         "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6,
+                         "ipopt.warm_start_slack_bound_push": 1e-6, "ipopt.mu_strategy": "monotone"})
         t0 = time.perf_counter()
-        solver = ca.nlpsol("planner", "ipopt", {"x": x, "f": self.J, "g": g}, opts)
-        build2 = time.perf_counter() - t0
-        lbx, ubx, x0 = (np.concatenate(a) for a in (nlp.lbx, nlp.ubx, nlp.x0))
-        lbg, ubg = np.concatenate(nlp.lbg), np.concatenate(nlp.ubg)
-        t1 = time.perf_counter()
+        solver = ca.nlpsol("planner", "ipopt", {"x": x, "f": self.J, "g": g, "p": p}, opts)
+        entry = (solver, x.shape[0], g.shape[0])
+        _SOLVER_CACHE[key] = entry
+        while len(_SOLVER_CACHE) > SOLVER_CACHE_SIZE:
+            _SOLVER_CACHE.popitem(last=False)
+        return entry, time.perf_counter() - t0
+
+    def jacobian_rows(self):
+        """Constraint Jacobian sparsity in CRS form (row pointers, column indices), cached."""
+        if getattr(self, "_jac_rows", None) is None:
+            x, g = ca.vertcat(*self.nlp.x), ca.vertcat(*self.nlp.g)
+            rowptr, cols = ca.jacobian_sparsity(g, x).get_crs()
+            self._jac_rows = (np.asarray(rowptr, int), np.asarray(cols, int))
+        return self._jac_rows
+
+    def bounds(self):
+        """Flat (lbx, ubx, lbg, ubg) copies of this NLP's bounds."""
+        nlp = self.nlp
+        return tuple(np.concatenate(a) for a in (nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg))
+
+    def solve(self, x_init=None, lam_x=None, lam_g=None, bounds=None) -> Solution:
+        """Run IPOPT (cold, or warm from x_init and multipliers lam_x, lam_g; bounds overrides
+        (lbx, ubx, lbg, ubg)); never raises."""
+        nlp = self.nlp
+        warm = lam_g is not None
+        (solver, n_x, n_g), build2 = self._solver(warm)
+        lbx, ubx, lbg, ubg = bounds if bounds is not None else self.bounds()
+        x0 = np.concatenate(nlp.x0)
+        pv = np.concatenate(nlp.p_val) if nlp.p_val else np.zeros(0)
+        if x_init is not None:
+            x0 = np.asarray(x_init, float)
+        args = dict(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv)
+        if warm:
+            args.update(lam_x0=lam_x, lam_g0=lam_g)
+        t1, c1 = time.perf_counter(), time.process_time()
         try:
-            res = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            res = solver(**args)
         except RuntimeError as e:  # IPOPT raised (e.g. NaN in a function evaluation)
             return Solution(False, f"solver error: {e}", 0, time.perf_counter() - t1, self.build_time_s + build2,
-                            float("nan"), x.shape[0], g.shape[0])
-        t_solve = time.perf_counter() - t1
+                            float("nan"), n_x, n_g)
+        t_solve, c_solve = time.perf_counter() - t1, time.process_time() - c1
         st = solver.stats()
         xv = np.asarray(res["x"]).ravel()
         gv = np.asarray(res["g"]).ravel()
@@ -479,8 +609,9 @@ class Formulation:
             solve_time_s=t_solve,
             build_time_s=self.build_time_s + build2,
             cost=float(res["f"]),
-            n_variables=int(x.shape[0]),
-            n_constraints=int(g.shape[0]),
+            n_variables=int(n_x),
+            n_constraints=int(n_g),
             values=values,
             worst_constraint=f"{nlp.gname[worst]} ({viol[worst]:.3g})" if len(viol) else "",
+            solve_cpu_s=c_solve, x=xv, lam_x=np.asarray(res["lam_x"]).ravel(), lam_g=np.asarray(res["lam_g"]).ravel(),
         )

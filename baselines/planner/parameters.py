@@ -12,6 +12,9 @@ CONTACT_MODELS = ("pyramid", "grip", "none")
 FIRST_HANDS = ("auto", "left", "right")
 HESSIANS = ("limited-memory", "exact")
 EVENT_ORDERS = ("alternate", "overlap")
+MU_STRATEGIES = ("adaptive", "monotone")
+MU_ORACLES = ("quality-function", "loqo", "probing")
+MUMPS_ORDERS = (0, 2, 3, 4, 5, 6, 7)
 
 
 class PlannerParameterError(ValueError):
@@ -97,9 +100,20 @@ class PlannerParameters:
     candidate (up to max_candidates) and keeps the one with the lowest Eq. 9 cost."""
 
     hessian: str = "exact"
-    """'exact' (CasADi's exact Hessian of the Lagrangian: ~100-200 IPOPT iterations, but several
-    seconds to build symbolically) or 'limited-memory' (L-BFGS: quick to build, cheaper
+    """'exact' (CasADi's exact Hessian of the Lagrangian: ~40-130 IPOPT iterations, but several
+    seconds to build symbolically, once per NLP structure) or 'limited-memory' (L-BFGS: quick to build, cheaper
     iterations, but it did not converge on along_rail within 500 iterations)."""
+    mu_strategy: str = "adaptive"
+    """IPOPT's barrier update. 'adaptive' took along_rail from ~130 to 35-50 iterations: with
+    'monotone' the first ~100 iterations crawl at step sizes ~1e-3 while mu sits at 0.1, the
+    seed's attitude/momentum defects blocking the filter."""
+    mu_oracle: str = "loqo"
+    """IPOPT's oracle for the adaptive barrier ('quality-function', 'loqo', 'probing'). LOQO's
+    rule needs no extra linear solves per iteration; the quality function spent ~60 % of
+    IPOPT's own time in them (along_rail: 43 iterations in 1.2 s against 49 in 1.9 s)."""
+    mumps_pivot_order: int = 0
+    """MUMPS fill-reducing ordering (0 AMD, 2 AMF, 5 METIS, 6 QAMD, 7 automatic): AMD was the
+    fastest on these KKT systems (~15 % below automatic on along_rail)."""
     max_cpu_time_s: float = 60.0
     """IPOPT max_cpu_time per NLP solve: an infeasible task ends with a reason within this."""
     max_iter: int = 500
@@ -133,6 +147,15 @@ class PlannerParameters:
         if self.contact_model not in CONTACT_MODELS:
             raise PlannerParameterError(
                 f"PlannerParameters.contact_model: {self.contact_model!r}; allowed: {', '.join(CONTACT_MODELS)}")
+        if self.mu_strategy not in MU_STRATEGIES:
+            raise PlannerParameterError(
+                f"PlannerParameters.mu_strategy: {self.mu_strategy!r}; allowed: {', '.join(MU_STRATEGIES)}")
+        if self.mu_oracle not in MU_ORACLES:
+            raise PlannerParameterError(
+                f"PlannerParameters.mu_oracle: {self.mu_oracle!r}; allowed: {', '.join(MU_ORACLES)}")
+        if self.mumps_pivot_order not in MUMPS_ORDERS:
+            raise PlannerParameterError(
+                f"PlannerParameters.mumps_pivot_order: {self.mumps_pivot_order!r}; allowed: {MUMPS_ORDERS}")
         if self.hessian not in HESSIANS:
             raise PlannerParameterError(f"PlannerParameters.hessian: {self.hessian!r}; allowed: {', '.join(HESSIANS)}")
         if self.first_hand not in FIRST_HANDS:

@@ -210,14 +210,18 @@ class Plan:
         return out
 
     # ------------------------------------------------------------------ dense verification
-    def violations(self, dt_s: float | None = None) -> dict:
-        """Every Table 1 constraint checked at dt_s (default params.check_dt_s = 1 ms).
+    def violations(self, dt_s: float | None = None, t_from_s: float = 0.0) -> dict:
+        """Every Table 1 constraint checked at dt_s (default params.check_dt_s = 1 ms), on
+        [t_from_s, T] (a replanned plan is checked from the node it was replanned at).
 
         Units: m for positions and box, N for forces, rad for attitude, m/s and rad/s for
         velocities, s for durations. Each entry is the worst violation (0 when satisfied).
         """
         dt = dt_s or self.params.check_dt_s
         S = self.sample_rate(1.0 / dt)
+        if t_from_s > 0.0:
+            keep = S["t"] >= t_from_s - 1e-12
+            S = {k: v[keep] for k, v in S.items()}
         sc, rb, prm = self.scenario, self.robot, self.params
         eps = rb.workspace_half_extent_m
         out = {}
@@ -264,12 +268,12 @@ class Plan:
         bnd = Boundary.of(sc, rb)
         out["goal_position_m"] = float(np.linalg.norm(S["r"][-1] - bnd.rg_W))
         out["goal_attitude_rad"] = float(np.max(np.abs(S["rpy"][-1] - bnd.thg)))
-        out["start_position_m"] = float(np.linalg.norm(S["r"][0] - bnd.r0_W))
+        out["start_position_m"] = float(np.linalg.norm(S["r"][0] - bnd.r0_W)) if t_from_s <= 0.0 else 0.0
         out["final_velocity_mps"] = float(np.linalg.norm(S["v"][-1]))
-        out.update(self._dynamics_defects(S))
+        out.update(self._dynamics_defects(S, t_from_s))
         return out
 
-    def _dynamics_defects(self, S) -> dict:
+    def _dynamics_defects(self, S, t_from_s: float = 0.0) -> dict:
         """Eq. 6 checked on the returned polynomials.
 
         Linear and angular momentum: each segment's closed-form integral must land on the next
@@ -278,16 +282,18 @@ class Plan:
         points, and compare with the plan's theta(t) (rad).
         """
         n_seg = len(self.seg_h)
-        js, ones = np.arange(n_seg), np.ones(n_seg)
+        j0 = int(np.searchsorted(self.t_nodes, t_from_s - 1e-9)) if t_from_s > 0.0 else 0
+        js = np.arange(min(j0, n_seg - 1), n_seg)
+        ones = np.ones(len(js))
         r1, v1 = self._linear(js, ones)
         L1 = self._momentum(js, ones)
-        dr = float(np.max(np.linalg.norm(r1 - self.X[1:, 0:3], axis=1)))
-        dv = float(np.max(np.linalg.norm(v1 - self.X[1:, 3:6], axis=1)))
-        dL = float(np.max(np.linalg.norm(L1 - self.X[1:, 6:9], axis=1)))
+        dr = float(np.max(np.linalg.norm(r1 - self.X[js + 1, 0:3], axis=1)))
+        dv = float(np.max(np.linalg.norm(v1 - self.X[js + 1, 3:6], axis=1)))
+        dL = float(np.max(np.linalg.norm(L1 - self.X[js + 1, 6:9], axis=1)))
         t = S["t"]
         half = self.sample(np.concatenate([t[:-1] + 0.5 * np.diff(t)]))["L"]
         Lg = S["L"]
-        th = self.TH[0].copy()
+        th = S["rpy"][0].copy()
         err = 0.0
         Minv = self._Minv
         for i in range(1, len(t)):

@@ -44,10 +44,17 @@ class PlanResult:
     attempts: list = field(default_factory=list)
     """Per solved candidate: description, status, iterations, solve_time_s, cost, max_violation."""
     total_time_s: float = 0.0
+    warm: tuple | None = field(default=None, repr=False)
+    """(Formulation, Solution) of the returned plan: what :func:`replan` warm-starts from."""
 
     @property
     def solve_time_s(self) -> float:
         return float(sum(a["solve_time_s"] for a in self.attempts))
+
+    @property
+    def solve_cpu_s(self) -> float:
+        """IPOPT CPU seconds over all attempts (process time)."""
+        return float(sum(a.get("solve_cpu_s", float("nan")) for a in self.attempts))
 
     @property
     def iterations(self) -> int:
@@ -188,6 +195,7 @@ def plan_from_solution(sc: Scenario, prm: PlannerParameters, form: Formulation, 
         D={h: np.asarray(v[f"D_{h}"], float).reshape(n_nodes, 3) for h in HANDS},
         grasp_points_W=pts, grasp_ids=ids, lifts_W=lifts,
         status={"solver_status": sol.status, "iterations": sol.iterations, "solve_time_s": sol.solve_time_s,
+                "solve_cpu_s": sol.solve_cpu_s,
                 "build_time_s": sol.build_time_s, "nlp_cost": sol.cost, "n_variables": sol.n_variables,
                 "n_constraints": sol.n_constraints, "candidate": form.cand.describe()},
     )
@@ -215,12 +223,13 @@ def plan_scenario(scenario, params: PlannerParameters | None = None, robot: Robo
     if not cands:
         return fail(why)
     sites = {g.gid: g for g in C.graspables(sc)}
-    attempts, best, best_cost, last = [], None, np.inf, None
+    attempts, best, best_cost, last, best_warm = [], None, np.inf, None, None
     for cand in cands:
         form = Formulation(sc, rb, prm, cand, sites)
         sol = form.solve()
         row = {"candidate": cand.describe(), "status": sol.status, "iterations": sol.iterations,
-               "solve_time_s": sol.solve_time_s, "build_time_s": sol.build_time_s, "cost": sol.cost,
+               "solve_time_s": sol.solve_time_s, "solve_cpu_s": sol.solve_cpu_s, "build_time_s": sol.build_time_s,
+               "cost": sol.cost,
                "n_variables": sol.n_variables, "n_constraints": sol.n_constraints,
                "worst_constraint": sol.worst_constraint, "max_violation": None}
         attempts.append(row)
@@ -238,11 +247,110 @@ def plan_scenario(scenario, params: PlannerParameters | None = None, robot: Robo
             row["status"] += f" but dense check failed: {worst} = {viol[worst]:.3g}"
             continue
         if sol.cost < best_cost:
-            best, best_cost = plan, sol.cost
+            best, best_cost, best_warm = plan, sol.cost, (form, sol)
         if prm.stop_at_first_success:
             break
     if best is None:
         reasons = "; ".join(f"[{a['candidate']}] {a['status']} (worst: {a['worst_constraint']})" for a in attempts)
         return fail(f"no candidate solved: {reasons}", attempts, last)
     best.status.update({"success": True, "reason": "", "attempts": attempts})
-    return PlanResult(True, "", best, attempts, time.perf_counter() - t0)
+    return PlanResult(True, "", best, attempts, time.perf_counter() - t0, warm=best_warm)
+
+
+def replan(previous: PlanResult, t_s: float, state: dict | None = None) -> PlanResult:
+    """Re-solve the rest of a plan from a (measured) torso state, warm-started (receding horizon).
+
+    The state {r (m), v (m/s), L (N m s, about the CoM, world), rpy (rad)} is imposed at the
+    first polynomial node at or after t_s (nodes are h = dT / segments_per_interval apart; the
+    default state is the plan's own there). Everything before that node, and the contact
+    forces and their rates at it, are committed: its
+    variables are fixed at the previous solution and its constraints dropped; so are the
+    timing of the current event interval and every grasp point and swing already begun. The
+    NLP keeps its structure, so the built solver is reused and IPOPT starts from the previous
+    primal-dual point. Never raises; the plan is densely checked from that node on.
+
+    Known limit (measured on consistency, see results/planner/README.md): from the plan's own
+    state it re-converges in ~20 iterations, but a state perturbed even by 1e-4 m made IPOPT
+    report Infeasible_Problem_Detected / max_iter while the committed grasp points are held
+    fixed (freeing them, which a latched hand cannot do, makes it solve): not yet understood.
+    """
+    t0 = time.perf_counter()
+    if previous is None or not previous.success or previous.warm is None:
+        return PlanResult(False, "replan: the previous result has no solved plan to start from")
+    form, sol = previous.warm
+    plan = previous.plan
+    tl, nlp, ns = form.tl, form.nlp, form.substeps
+    t_nodes = plan.t_nodes
+    n0 = max(1, int(np.searchsorted(t_nodes, float(t_s) - 1e-9)))
+    if n0 >= len(t_nodes) - 1:
+        return PlanResult(False, f"replan: t_s = {t_s} s leaves no segment to replan (T = {plan.duration_s:.3f} s)")
+    t_n = float(t_nodes[n0])
+    S = plan.sample(np.array([t_n]))
+    st = {"r": S["r"][0], "v": S["v"][0], "L": S["L"][0], "rpy": S["rpy"][0]}
+    for k, v in (state or {}).items():
+        if k not in st:
+            return PlanResult(False, f"replan: state key {k!r} unknown; allowed: {', '.join(st)}")
+        st[k] = np.asarray(v, float).reshape(3)
+    lbx, ubx, lbg, ubg = form.bounds()
+    x_prev = sol.x.copy()
+
+    def fix(name, idx=None, value=None):
+        sl = nlp.slices[name]
+        ids = np.arange(sl.start, sl.stop) if idx is None else sl.start + np.asarray(idx, int)
+        val = x_prev[ids] if value is None else np.asarray(value, float).ravel()
+        lbx[ids], ubx[ids], x_prev[ids] = val, val, val
+
+    seg_k = plan.seg_k
+    fix("dT", np.arange(0, seg_k[n0 - 1] + 1))
+    fix("X", np.arange(9 * n0))
+    fix("X", 9 * n0 + np.arange(9), np.concatenate([st["r"], st["v"], st["L"]]))
+    fix("TH", np.arange(3 * n0 * ns))
+    fix("TH", 3 * n0 * ns + np.arange(3), st["rpy"])
+    fix("LS", np.arange(3 * form.n_ls * n0))
+    fix("TM", np.arange(3 * ns * n0))
+    for h in HANDS:
+        # The force at the node too: it is the force acting now (C1 with the committed past).
+        fix(f"F_{h}", np.arange(3 * (n0 + 1)))
+        fix(f"D_{h}", np.arange(3 * (n0 + 1)))
+    # Grasps and swings already begun are committed.
+    sched = plan.grasp_schedule()
+    for h in HANDS:
+        for j, row in enumerate(sched[h]):
+            began = row["t_start_s"] < t_n - 1e-9 or (j > 0 and sched[h][j - 1]["t_end_s"] < t_n - 1e-9)
+            for name in (f"s_{h}_{j}", f"xy_{h}_{j}"):
+                if began and name in nlp.slices:
+                    fix(name)
+    edges = np.concatenate([[0.0], np.cumsum(plan.durations_s)])
+    for k0 in form.lift:
+        if edges[k0] < t_n - 1e-9:
+            fix(f"lift_{k0}")
+    # Every constraint whose variables are all committed is dropped: it is a constant now, and
+    # IPOPT cannot cope with a constant row that is active (its Jacobian row is zero).
+    lam_g = sol.lam_g.copy()
+    rowptr, cols = form.jacobian_rows()
+    fixed = lbx == ubx
+    for i in range(len(lbg)):
+        c = cols[rowptr[i]:rowptr[i + 1]]
+        if len(c) == 0 or fixed[c].all():
+            lbg[i], ubg[i], lam_g[i] = -np.inf, np.inf, 0.0
+    new = form.solve(x_init=x_prev, lam_x=sol.lam_x, lam_g=lam_g, bounds=(lbx, ubx, lbg, ubg))
+    row = {"candidate": form.cand.describe(), "status": new.status, "iterations": new.iterations,
+           "solve_time_s": new.solve_time_s, "solve_cpu_s": new.solve_cpu_s, "build_time_s": new.build_time_s,
+           "cost": new.cost,
+           "n_variables": new.n_variables, "n_constraints": new.n_constraints,
+           "worst_constraint": new.worst_constraint, "max_violation": None, "replan_from_s": t_n}
+    if not new.values:
+        return PlanResult(False, f"replan: {new.status}", None, [row], time.perf_counter() - t0)
+    out = plan_from_solution(form.sc, form.prm, form, new)
+    out.status["replan_from_s"] = t_n
+    if not new.success:
+        return PlanResult(False, f"replan: {new.status} (worst: {new.worst_constraint})", out, [row],
+                          time.perf_counter() - t0)
+    viol = out.violations(t_from_s=t_n + 1e-3)
+    worst = max(viol, key=viol.get)
+    row["max_violation"] = viol[worst]
+    out.status.update({"violations": viol, "success": viol[worst] <= form.prm.violation_tol})
+    if viol[worst] > form.prm.violation_tol:
+        return PlanResult(False, f"replan: dense check failed: {worst} = {viol[worst]:.3g}", out, [row],
+                          time.perf_counter() - t0)
+    return PlanResult(True, "", out, [row], time.perf_counter() - t0, warm=(form, new))
