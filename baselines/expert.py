@@ -138,8 +138,8 @@ class PlanExpert:
         t = self._time() if t_s is None else t_s
         o_ref, _, rpy_ref = self.reference(t)
         d = self.env.data
-        o = d.xpos[self.env._torso].copy()
-        rpy = matrix_to_rpy(d.xmat[self.env._torso])
+        o = d.xpos[self.env.torso_body_id].copy()
+        rpy = matrix_to_rpy(d.xmat[self.env.torso_body_id])
         i = int(np.clip(round(t / self.dt), 0, len(self._t) - 1))
         self._offset0 = o - self._o[i]
         self._yaw_offset0 = float(np.angle(np.exp(1j * (rpy[2] - self._rpy[i][2]))))
@@ -162,8 +162,8 @@ class PlanExpert:
         env, d, p = self.env, self.env.data, self.p
         t = self._time()
         ta = t + p.lookahead_s
-        o = d.xpos[env._torso].copy()
-        R = d.xmat[env._torso].reshape(3, 3).copy()
+        o = d.xpos[env.torso_body_id].copy()
+        R = d.xmat[env.torso_body_id].reshape(3, 3).copy()
         o_des, R_des, rpy_des = self.reference(ta)
 
         sl = env.observation_structure
@@ -177,7 +177,7 @@ class PlanExpert:
 
         h_B = np.asarray(obs[sl["hand_positions_B"]], float).reshape(2, 3)
         latched = np.asarray(obs[sl["latched"]], float) > 0.5
-        sites = d.site_xpos[env._site]
+        sites = d.site_xpos[list(env.grasp_site_ids)]
         q_near_W, dist_near = env.nearest_points_W(sites)
         cap = env.robot.capture_distance_m
         target = self.p_bar.copy()

@@ -137,7 +137,7 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
 
 def _goal_yaw(u) -> float:
     from eva_gym.robot import matrix_to_rpy
-    q = u._goal_quat
+    q = u.goal_quat_wxyz
     import mujoco
     R = np.zeros(9)
     mujoco.mju_quat2Mat(R, q)

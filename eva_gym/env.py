@@ -335,6 +335,32 @@ class EvaHandrailEnv(gym.Env):
         self.default_camera_config = dict(DEFAULT_CAMERA_CONFIG if default_camera_config is None else default_camera_config)
         self._renderers: dict[str, Any] = {}
 
+    # ------------------------------------------------------------------ read-only accessors
+    @property
+    def torso_body_id(self) -> int:
+        """MuJoCo body id of the torso (its origin is the torso CoM the goal refers to)."""
+        return self._torso
+
+    @property
+    def grasp_site_ids(self) -> tuple[int, int]:
+        """MuJoCo site ids of the (left, right) grasp sites."""
+        return tuple(self._site)
+
+    @property
+    def arm_actuator_ids(self) -> np.ndarray:
+        """Actuator ids of the 14 arm joints, left then right, shoulder to wrist."""
+        return self._arm_act.copy()
+
+    @property
+    def goal_position_W(self) -> np.ndarray:
+        """This episode's goal torso position, world frame, m (after any goal noise)."""
+        return self._goal_pos.copy()
+
+    @property
+    def goal_quat_wxyz(self) -> np.ndarray:
+        """This episode's goal torso orientation as a quaternion (w, x, y, z)."""
+        return self._goal_quat.copy()
+
     # ------------------------------------------------------------------ geometry set-up
     def _arm_reach_m(self) -> float:
         """Shoulder-to-grasp-site distance with the arm straight (all joints 0), m: the arm's reach."""

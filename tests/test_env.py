@@ -513,3 +513,22 @@ def test_grasp_term_counts_latches_and_releases():
     a[3] = 1.0  # the left hand is still on its rail and slow: it latches again
     info = env.step(a)[4]
     assert [e["kind"] for e in info["grasp_events"]] == ["grasp"] and info["reward_grasp"] == 2.0
+
+
+def test_public_accessors():
+    env = gym.make("EvaHandrail-v0", goal_noise_m=0.1)
+    env.reset(seed=3)
+    u = env.unwrapped
+    m = u.model
+    assert u.torso_body_id == m.body("torso").id
+    assert u.grasp_site_ids == (m.site("left_grasp_site").id, m.site("right_grasp_site").id)
+    names = [m.actuator(i).name for i in u.arm_actuator_ids]
+    assert names[0] == "left_shoulder_pitch" and names[-1] == "right_wrist_yaw" and len(names) == 14
+    obs = u._obs
+    s = u.observation_structure
+    np.testing.assert_allclose(u.data.xpos[u.torso_body_id] - u.goal_position_W, obs[s["torso_position_error_W"]])
+    assert np.linalg.norm(u.goal_position_W[:2] - [0.6, 0.0]) > 0  # goal noise applied
+    np.testing.assert_allclose(np.linalg.norm(u.goal_quat_wxyz), 1.0)
+    u.goal_position_W[0] = 99.0  # a copy: the env's goal is not changed through it
+    assert u.goal_position_W[0] != 99.0
+    env.close()

@@ -127,7 +127,7 @@ class EpisodeRecord:
 
 def _goal_yaw(u) -> float:
     R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, u._goal_quat)
+    mujoco.mju_quat2Mat(R, u.goal_quat_wxyz)
     return float(np.arctan2(R[3], R[0]))
 
 
@@ -138,8 +138,8 @@ def record_episode(env, policy, seed: int, on_reset=None) -> EpisodeRecord:
     """
     u = env.unwrapped
     m, d = u.model, u.data
-    torso = u._torso
-    arm_act = np.asarray(u._arm_act)
+    torso = u.torso_body_id
+    arm_act = u.arm_actuator_ids
     obs, info = env.reset(seed=int(seed))
     if on_reset is not None:
         on_reset()
