@@ -282,6 +282,46 @@ def test_replan_from_mid_plan_state_keeps_the_state_and_the_constraints(consiste
     assert q.attempts[0]["iterations"] < consistency_result.attempts[-1]["iterations"]
 
 
+def test_replan_from_a_perturbed_state_and_executed_holds(consistency_result):
+    # What an executed crawl hands the planner: a torso state off the plan and latches a
+    # centimetre from the planned points. The replan starts there, holds there, and is feasible.
+    from baselines.planner.solve import replan
+
+    plan = consistency_result.plan
+    # early: a perturbed replan needs force nodes left to correct with (see replan's docstring)
+    t = 0.1 * plan.duration_s
+    t_n = float(plan.t_nodes[np.searchsorted(plan.t_nodes, t - 1e-9)])
+    sched = plan.grasp_schedule()
+    cur = {h: next(r for r in rows if r["t_start_s"] <= t_n < r["t_end_s"])
+           for h, rows in sched.items() if any(r["t_start_s"] <= t_n < r["t_end_s"] for r in rows)}
+    assert cur, "the replan node must have a hand holding"
+    holds = {h: np.asarray(r["point_W"]) + np.array([0.005, 0.002, 0.0]) for h, r in cur.items()}
+    S = plan.sample(np.array([t_n]))
+    state = {"r": S["r"][0] + [0.005, -0.003, 0.0], "v": S["v"][0] + [0.005, 0.0, 0.0]}
+    q = replan(consistency_result, t, state, holds=holds)
+    assert q.success, q.reason
+    b = q.plan.sample(np.array([t_n]))
+    for k in ("r", "v"):
+        np.testing.assert_allclose(b[k][0], state[k], atol=1e-9)
+    new = q.plan.grasp_schedule()
+    for h, r in cur.items():
+        held = np.asarray(new[h][r["index"]]["point_W"])
+        # on the rail axis: the along-rail offset is kept, the small off-axis part projected away
+        np.testing.assert_allclose(held[0], holds[h][0], atol=1e-9)
+        assert np.linalg.norm(held - holds[h]) <= 0.0021
+    assert max(q.plan.violations(t_from_s=t_n + 1e-3).values()) <= plan.params.violation_tol
+    # and it chains: a replan of the replan, from its own state, converges in a few iterations
+    q2 = replan(q, t_n + 0.3 * (plan.duration_s - t_n))
+    assert q2.success, q2.reason
+    assert q2.attempts[0]["iterations"] <= 10
+    # a schedule mismatch is refused with a reason, before any solve
+    hand = next(iter(cur))
+    bad = replan(consistency_result, t, holds={h: p for h, p in holds.items() if h != hand})
+    assert not bad.success and "schedule mismatch" in bad.reason and not bad.attempts
+    far = replan(consistency_result, t, holds={**holds, hand: holds[hand] + [0.0, 0.1, 0.0]})
+    assert not far.success and "from the planned graspable" in far.reason
+
+
 def test_replan_refuses_bad_requests_with_a_reason(consistency_result):
     from baselines.planner.solve import PlanResult, replan
 

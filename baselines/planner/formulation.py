@@ -127,6 +127,8 @@ class _Nlp:
         self._index = {}
         self.grows = {}
         self.p, self.p_val = [], []
+        self.pslices = {}
+        self._np = 0
 
     def par(self, name, value):
         """A numeric datum of the scenario (start hold, rail geometry, contact frame) as an NLP
@@ -135,6 +137,8 @@ class _Nlp:
         v = ca.MX.sym(name, *value.shape) if value.ndim == 2 else ca.MX.sym(name, value.size)
         self.p.append(ca.vec(v))
         self.p_val.append(value.ravel(order="F"))
+        self.pslices[name] = slice(self._np, self._np + value.size)
+        self._np += value.size
         return v
 
     def var(self, name, n, lb, ub, x0):
@@ -575,15 +579,17 @@ class Formulation:
         nlp = self.nlp
         return tuple(np.concatenate(a) for a in (nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg))
 
-    def solve(self, x_init=None, lam_x=None, lam_g=None, bounds=None) -> Solution:
+    def solve(self, x_init=None, lam_x=None, lam_g=None, bounds=None, params=None) -> Solution:
         """Run IPOPT (cold, or warm from x_init and multipliers lam_x, lam_g; bounds overrides
-        (lbx, ubx, lbg, ubg)); never raises."""
+        (lbx, ubx, lbg, ubg), params the flat parameter vector); never raises."""
         nlp = self.nlp
         warm = lam_g is not None
         (solver, n_x, n_g), build2 = self._solver(warm)
         lbx, ubx, lbg, ubg = bounds if bounds is not None else self.bounds()
         x0 = np.concatenate(nlp.x0)
         pv = np.concatenate(nlp.p_val) if nlp.p_val else np.zeros(0)
+        if params is not None:
+            pv = np.asarray(params, float)
         if x_init is not None:
             x0 = np.asarray(x_init, float)
         args = dict(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv)

@@ -31,6 +31,8 @@ from .variables import HANDS, Timeline
 
 START_ON_GRASPABLE_TOL_M = 0.01
 """A hand that starts holding must be this close to a graspable's axis (or grasp height)."""
+HOLD_ON_GRASPABLE_TOL_M = 0.02
+"""A replan's executed hold must be this close to its planned graspable's axis (or grasp height)."""
 _BEAM = 6
 
 
@@ -166,9 +168,11 @@ def _min_duration(sc: Scenario, prm: PlannerParameters) -> float:
     return min(alternate if o == "alternate" else overlap for o in prm.event_orders)
 
 
-def plan_from_solution(sc: Scenario, prm: PlannerParameters, form: Formulation, sol) -> Plan:
-    """Numbers of one NLP solve -> Plan."""
+def plan_from_solution(sc: Scenario, prm: PlannerParameters, form: Formulation, sol, params=None) -> Plan:
+    """Numbers of one NLP solve -> Plan (``params``: the flat parameter vector it was solved with,
+    when not the formulation's own, e.g. a replan from other held points)."""
     v = sol.values
+    pv = np.concatenate(form.nlp.p_val) if params is None else np.asarray(params, float)
     tl = form.tl
     n_nodes = tl.n_segments + 1
     pts, ids = {}, {}
@@ -177,7 +181,7 @@ def plan_from_solution(sc: Scenario, prm: PlannerParameters, form: Formulation, 
         for j, gid in enumerate(form.cand.rails[h]):
             g = form.sites[gid]
             if j == 0:
-                rows.append(np.asarray(form.bnd.p_start_W[h], float))
+                rows.append(pv[form.nlp.pslices[f"p_start_{h}"]].copy())
             elif g.is_rail:
                 rows.append(g.point(float(v[f"s_{h}_{j}"][0])))
             else:
@@ -257,8 +261,14 @@ def plan_scenario(scenario, params: PlannerParameters | None = None, robot: Robo
     return PlanResult(True, "", best, attempts, time.perf_counter() - t0, warm=best_warm)
 
 
-def replan(previous: PlanResult, t_s: float, state: dict | None = None) -> PlanResult:
+def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: dict | None = None) -> PlanResult:
     """Re-solve the rest of a plan from a (measured) torso state, warm-started (receding horizon).
+
+    ``holds`` {hand: point_W (3,), m} gives where the hands that hold *now* actually hold (an
+    executed latch lands a little off the planned point): each must be a hand the plan has in a
+    grasp at the replan node, on that grasp's graspable (within HOLD_ON_GRASPABLE_TOL_M); the
+    committed grasp point becomes the held one. A hand the plan has holding there but that
+    ``holds`` does not name (or the reverse) is a schedule mismatch: refused with a reason.
 
     The state {r (m), v (m/s), L (N m s, about the CoM, world), rpy (rad)} is imposed at the
     first polynomial node at or after t_s (nodes are h = dT / segments_per_interval apart; the
@@ -269,15 +279,22 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None) -> PlanR
     NLP keeps its structure, so the built solver is reused and IPOPT starts from the previous
     primal-dual point. Never raises; the plan is densely checked from that node on.
 
-    Known limit (measured on consistency, see results/planner/README.md): from the plan's own
-    state it re-converges in ~20 iterations, but a state perturbed even by 1e-4 m made IPOPT
-    report Infeasible_Problem_Detected / max_iter while the committed grasp points are held
-    fixed (freeing them, which a latched hand cannot do, makes it solve): not yet understood.
+    Limit (measured, see results/planner/README.md): from the plan's own state it re-converges
+    in ~5 iterations; from a perturbed state the correction must come from the force nodes
+    still free. Late in a plan there are too few: with the current interval's duration and the
+    node's force committed, T fixed, and single support (one contact cannot set the torque about
+    its own lever arm independently of the force) or a last double support of two cubic pieces,
+    the remaining force nodes cannot both absorb a 5 mm / 5 mm/s error and arrive at rest on
+    the goal, and IPOPT rightly reports Infeasible_Problem_Detected (consistency: replans from
+    nodes in its first 0.82 s succeed, from its last single support and final double support
+    they do not).
     """
     t0 = time.perf_counter()
     if previous is None or not previous.success or previous.warm is None:
         return PlanResult(False, "replan: the previous result has no solved plan to start from")
-    form, sol = previous.warm
+    form, sol = previous.warm[:2]
+    pv = previous.warm[2] if len(previous.warm) > 2 else np.concatenate(form.nlp.p_val)
+    pv = pv.copy()
     plan = previous.plan
     tl, nlp, ns = form.tl, form.nlp, form.substeps
     t_nodes = plan.t_nodes
@@ -314,6 +331,10 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None) -> PlanR
         fix(f"D_{h}", np.arange(3 * (n0 + 1)))
     # Grasps and swings already begun are committed.
     sched = plan.grasp_schedule()
+    if holds is not None:
+        why = _apply_holds(form, sched, t_n, holds, pv, fix)
+        if why:
+            return PlanResult(False, f"replan: {why}", None, [], time.perf_counter() - t0)
     for h in HANDS:
         for j, row in enumerate(sched[h]):
             began = row["t_start_s"] < t_n - 1e-9 or (j > 0 and sched[h][j - 1]["t_end_s"] < t_n - 1e-9)
@@ -333,7 +354,7 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None) -> PlanR
         c = cols[rowptr[i]:rowptr[i + 1]]
         if len(c) == 0 or fixed[c].all():
             lbg[i], ubg[i], lam_g[i] = -np.inf, np.inf, 0.0
-    new = form.solve(x_init=x_prev, lam_x=sol.lam_x, lam_g=lam_g, bounds=(lbx, ubx, lbg, ubg))
+    new = form.solve(x_init=x_prev, lam_x=sol.lam_x, lam_g=lam_g, bounds=(lbx, ubx, lbg, ubg), params=pv)
     row = {"candidate": form.cand.describe(), "status": new.status, "iterations": new.iterations,
            "solve_time_s": new.solve_time_s, "solve_cpu_s": new.solve_cpu_s, "build_time_s": new.build_time_s,
            "cost": new.cost,
@@ -341,7 +362,7 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None) -> PlanR
            "worst_constraint": new.worst_constraint, "max_violation": None, "replan_from_s": t_n}
     if not new.values:
         return PlanResult(False, f"replan: {new.status}", None, [row], time.perf_counter() - t0)
-    out = plan_from_solution(form.sc, form.prm, form, new)
+    out = plan_from_solution(form.sc, form.prm, form, new, params=pv)
     out.status["replan_from_s"] = t_n
     if not new.success:
         return PlanResult(False, f"replan: {new.status} (worst: {new.worst_constraint})", out, [row],
@@ -353,4 +374,35 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None) -> PlanR
     if viol[worst] > form.prm.violation_tol:
         return PlanResult(False, f"replan: dense check failed: {worst} = {viol[worst]:.3g}", out, [row],
                           time.perf_counter() - t0)
-    return PlanResult(True, "", out, [row], time.perf_counter() - t0, warm=(form, new))
+    return PlanResult(True, "", out, [row], time.perf_counter() - t0, warm=(form, new, pv))
+
+
+def _apply_holds(form: Formulation, sched: dict, t_n: float, holds: dict, pv: np.ndarray, fix) -> str:
+    """Commit the executed holds as the current grasps' points (see :func:`replan`); '' or a reason."""
+    nlp = form.nlp
+    for h in holds:
+        if h not in HANDS:
+            return f"holds: unknown hand {h!r}; allowed: {', '.join(HANDS)}"
+    for h in HANDS:
+        cur = [row for row in sched[h] if row["t_start_s"] <= t_n + 1e-9 and t_n < row["t_end_s"] - 1e-9]
+        held = holds.get(h)
+        if cur and held is None:
+            return f"the plan has the {h} hand holding at t = {t_n:.3f} s but it does not hold (schedule mismatch)"
+        if held is None:
+            continue
+        if not cur:
+            return f"the {h} hand holds at t = {t_n:.3f} s but the plan has it in a swing (schedule mismatch)"
+        j = cur[0]["index"]
+        p = np.asarray(held, float).reshape(3)
+        g = form.sites[form.cand.rails[h][j]]
+        dist = _distance(g, p, form.sc)
+        if dist > HOLD_ON_GRASPABLE_TOL_M:
+            return (f"the {h} hand holds at {np.round(p, 3).tolist()} m, {dist:.3f} m from the planned graspable "
+                    f"{g.gid} of its grasp {j} (tolerance {HOLD_ON_GRASPABLE_TOL_M} m)")
+        if j == 0:
+            pv[nlp.pslices[f"p_start_{h}"]] = g.point(g.project(p)[0]) if g.is_rail else C.surface_point(form.sc, p[:2])
+        elif g.is_rail:
+            fix(f"s_{h}_{j}", value=[g.project(p)[0]])
+        else:
+            fix(f"xy_{h}_{j}", value=p[:2])
+    return ""
