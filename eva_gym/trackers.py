@@ -73,10 +73,37 @@ class JointServoTracker:
 
     where ``J`` stacks the grasp site's position Jacobian and ``tilt_weight_m`` times the hand's
     angular Jacobian (arm joints, torso frame), and ``e`` the position error (clipped to
-    ``max_error_m``) and the tilt error: the gripper axis should stay parallel to the torso's z
-    (rotation about the gripper axis is left free). Two held points alone leave the torso free to
-    pitch about the line between the hands; the tilt task holds it. A latched hand cannot move,
-    so its servo pushes the torso instead: that is how the robot crawls.
+    ``max_error_m``) and the tilt error: the gripper axis should stay parallel to the torso's z.
+    Two held points alone leave the torso free to pitch about the line between the hands; the tilt
+    task holds it. A latched hand cannot move, so its servo pushes the torso instead: that is how
+    the robot crawls.
+
+    Rotation about the gripper axis (the hand's *relative yaw* ``psi``, the twist about z of
+    ``R_torso^T R_hand``) is not steered by default: its row of ``e`` is 0 (the step keeps it, the
+    servo does not pull it back). One weld pins a point, so in single support pushing the torso
+    through a hand beside its CoM yaws it. The optional *yaw hold* (``hold_yaw_weight_m > 0``)
+    steers the held hand's ``psi`` back to its value when single support began (the hand latched
+    alone, or the other hand let go): ``e_psi = hold_yaw_weight_m * wrap(psi_hold - psi)``, the
+    wrap clipped to ``max_yaw_error_rad``, the angular row about z weighted by ``hold_yaw_weight_m``
+    (1.0, the tilt's weight, makes the hold as stiff as the servo allows; with weights near
+    ``ik_damping_m`` the damping softens it). The value at single-support entry is held, not the
+    nominal pose's: double support may have turned the torso against the hands (the crawls'
+    planned yaw), and the nominal value would turn it back. In double support the hold is off
+    unless ``hold_yaw_double_support``: the two held points fix the yaw already, and a held yaw
+    fights a stance controller that turns the torso between two grips (the expert's success fell
+    to 0.00 on both crawls with it).
+
+    The hold is bounded by physics: only the wrist-yaw joint (12 N m) carries a moment about the
+    gripper axis, and its servo reaches that torque at ``saturation_rad`` of error, hence the
+    ``max_yaw_error_rad`` default. A scripted push through one held hand yaws the torso about 4x
+    less with the hold (0.045 vs 0.168 rad, tests/test_env.py). It is off by default: the
+    planner's crawls assume point contacts (no moment at a hand), so a planned single-support yaw
+    change is what the free rotation gives; held, it became a yaw error at the next latch, taken
+    out by two welded hands (slips on multi_rail; on along_rail 19 of 20 seeds ended 3.6 to
+    3.9 cm from the goal, the last one missed a grasp). Over the expert benchmark's seeds (1000..1019) its success
+    went from 0.85 / 1.00 (along_rail / multi_rail) to 0.00 / 0.65 with the hold, and to 0.90 /
+    0.95 with the expert re-tuned for it on seeds 0..9: no net gain for a change of the default
+    env's dynamics.
 
     Gains are per joint ``kp = torque_limit / saturation_rad`` and ``kd = damping_s * kp``, so
     every joint saturates at the same angle error; with implicitfast the damping is integrated
@@ -86,20 +113,26 @@ class JointServoTracker:
     per_physics_step = False
 
     def __init__(self, saturation_rad: float = 0.1, damping_s: float = 0.1, ik_damping_m: float = 0.05,
-                 null_gain: float = 0.5, max_error_m: float = 0.25, tilt_weight_m: float = 1.0):
+                 null_gain: float = 0.5, max_error_m: float = 0.25, tilt_weight_m: float = 1.0,
+                 hold_yaw_weight_m: float = 0.0, max_yaw_error_rad: float = 0.1,
+                 hold_yaw_double_support: bool = False):
         for name, v in (("saturation_rad", saturation_rad), ("damping_s", damping_s),
                         ("ik_damping_m", ik_damping_m), ("max_error_m", max_error_m),
-                        ("tilt_weight_m", tilt_weight_m)):
+                        ("tilt_weight_m", tilt_weight_m), ("max_yaw_error_rad", max_yaw_error_rad)):
             if not np.isfinite(v) or v <= 0:
                 raise ValueError(f"JointServoTracker.{name}: must be a finite number > 0, got {v!r}")
-        if not np.isfinite(null_gain) or null_gain < 0:
-            raise ValueError(f"JointServoTracker.null_gain: must be a finite number >= 0, got {null_gain!r}")
+        for name, v in (("null_gain", null_gain), ("hold_yaw_weight_m", hold_yaw_weight_m)):
+            if not np.isfinite(v) or v < 0:
+                raise ValueError(f"JointServoTracker.{name}: must be a finite number >= 0, got {v!r}")
         self.saturation_rad = float(saturation_rad)
         self.damping_s = float(damping_s)
         self.ik_damping_m = float(ik_damping_m)
         self.null_gain = float(null_gain)
         self.max_error_m = float(max_error_m)
         self.tilt_weight_m = float(tilt_weight_m)
+        self.hold_yaw_weight_m = float(hold_yaw_weight_m)
+        self.max_yaw_error_rad = float(max_yaw_error_rad)
+        self.hold_yaw_double_support = bool(hold_yaw_double_support)
         self._model_id: int | None = None
 
     def configure_model(self, model: mujoco.MjModel, robot: RobotInfo) -> None:
@@ -141,6 +174,13 @@ class JointServoTracker:
         self._Jraw = np.zeros((2, 2, 3, 7))  # the arm columns of _jac, gathered
         self._qsl = _contiguous(self._qadr)
         self._max_e2 = self.max_error_m ** 2
+        # task weights per row: position 1, tilt and rotation about z tilt_weight_m; the z row of
+        # a hand holding its yaw is hold_yaw_weight_m (rewritten only when a hold starts or ends)
+        self._w = np.ones((2, 6, 1))
+        self._w[:, 3:] = self.tilt_weight_m
+        self._e[:, 5] = 0.0
+        self._yaw_hold = [0.0, 0.0]  # psi held per hand (valid while _yaw_on)
+        self._yaw_on = [False, False]  # whether the hand's yaw is held
 
     def __call__(self, model, data, p_target_B, latched):
         """Joint angle references (14,), rad, for the servos configured in :meth:`reset`."""
@@ -155,12 +195,14 @@ class JointServoTracker:
                 k = self.max_error_m / math.sqrt(max(n2[i], 1e-24))
                 if k < 1.0:
                     e[i, :3] *= k
-        # tilt task: the gripper axis (hand z) parallel to the torso's z, rotation about it free;
+        # tilt task: the gripper axis (hand z) parallel to the torso's z;
         # two held points alone leave the torso free to pitch about the line between the hands.
         # axis x (0, 0, 1) written out: np.cross costs ~50 us a call.
         axis_B = data.xmat[self._hand_body][:, 2::3] @ R  # rows: R^T (hand z axis in world)
         e[:, 3] = axis_B[:, 1] * self.tilt_weight_m
         e[:, 4] = -axis_B[:, 0] * self.tilt_weight_m
+        if self.hold_yaw_weight_m > 0.0:
+            self._yaw_task(data, R, latched)
         jac = self._jac
         (jp0, jr0), (jp1, jr1) = self._jac_views
         mujoco.mj_jacSite(model, data, jp0, jr0, self._site[0])
@@ -169,7 +211,7 @@ class JointServoTracker:
         Jraw[0] = jac[0, :, :, self._cols[0]]
         Jraw[1] = jac[1, :, :, self._cols[1]]
         J = (R.T @ Jraw).reshape(2, 6, 7)  # (2, 2, 3, 7): hand, (position, rotation), torso axis, joint
-        J[:, 3:] *= self.tilt_weight_m
+        J *= self._w
         Jt = J.transpose(0, 2, 1)
         q = data.qpos[self._qsl].reshape(2, 7)
         z = self.null_gain * (self._q_nom - q)
@@ -180,6 +222,38 @@ class JointServoTracker:
         out = (q + dq).ravel()
         np.clip(out, self._lo, self._hi, out=out)
         return out
+
+    def relative_yaw(self, data) -> np.ndarray:
+        """Each hand's rotation about its gripper axis relative to the torso (2,), rad (left, right)."""
+        return np.array(self._psi(data, data.xmat[self._torso].reshape(3, 3)))
+
+    def _psi(self, data, R) -> list[float]:
+        # the twist about z of R_rel = R^T R_hand: atan2(R_rel[1,0] - R_rel[0,1], R_rel[0,0] + R_rel[1,1])
+        # (= 2 atan2(q_z, q_w) of its quaternion), from the hand's x and y axes in the torso frame
+        xy = (R.T @ data.xmat[self._hand_body].reshape(2, 3, 3)[:, :, :2]).tolist()
+        return [math.atan2(h[1][0] - h[0][1], h[0][0] + h[1][1]) for h in xy]
+
+    def _yaw_task(self, data, R, latched) -> None:
+        """Row 5 of ``e`` and of the task weights: hold the relative yaw of a hand in single support."""
+        l0, l1 = bool(latched[0]), bool(latched[1])
+        both = self.hold_yaw_double_support
+        hold = (l0 and (both or not l1), l1 and (both or not l0))
+        if not (hold[0] or hold[1] or self._yaw_on[0] or self._yaw_on[1]):
+            return  # the common case off single support: nothing held, nothing to undo
+        psi = self._psi(data, R) if (hold[0] or hold[1]) else (0.0, 0.0)
+        w, lim, e = self.hold_yaw_weight_m, self.max_yaw_error_rad, self._e
+        for i in range(2):
+            if hold[i]:
+                if not self._yaw_on[i]:  # single support begins: hold the yaw it has now
+                    self._yaw_hold[i] = psi[i]
+                    self._w[i, 5] = w
+                    self._yaw_on[i] = True
+                d = (self._yaw_hold[i] - psi[i] + math.pi) % (2.0 * math.pi) - math.pi
+                e[i, 5] = w * (lim if d > lim else (-lim if d < -lim else d))
+            elif self._yaw_on[i]:
+                self._w[i, 5] = self.tilt_weight_m
+                self._yaw_on[i] = False
+                e[i, 5] = 0.0
 
 
 def _contiguous(idx):

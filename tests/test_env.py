@@ -358,6 +358,61 @@ def test_default_tracker_reaches_targets():
     assert np.linalg.norm(hand - target) < 0.01
 
 
+def _single_support_push(tracker, n_ramp=100, n_hold=25):
+    """Left hand lets go, the right holds; its target slides back along torso x (the torso is pushed
+    forward through a hand 0.25 m beside its CoM). Torso yaw change (per step), relative yaw of the
+    right hand at the end minus at the start, torso displacement."""
+    env = gym.make("EvaHandrail-v0", tracker=tracker)
+    u = env.unwrapped
+    env.reset(seed=0)
+    yaw = lambda: float(np.arctan2(u.data.xmat[u.torso_body_id][3], u.data.xmat[u.torso_body_id][0]))  # noqa: E731
+    y0, x0 = yaw(), u.data.xpos[u.torso_body_id].copy()
+    psi0 = tracker.relative_yaw(u.data)[1]
+    a = _hold_action(u)
+    a[3] = -1.0
+    dyaw = []
+    for k in range(5 + n_ramp + n_hold):
+        a[4] = -min(1.0, max(0, k - 4) / n_ramp)
+        _, _, term, _, info = env.step(a)
+        assert not term, info["failure"]
+        assert info["latched"]["right"]["held"] and not info["latched"]["left"]["held"]
+        dyaw.append(yaw() - y0)
+    return np.array(dyaw), tracker.relative_yaw(u.data)[1] - psi0, u.data.xpos[u.torso_body_id] - x0
+
+
+def test_yaw_hold_in_single_support():
+    free, dpsi_free, d_free = _single_support_push(JointServoTracker())  # default: yaw about the grip free
+    held, dpsi_held, d_held = _single_support_push(JointServoTracker(hold_yaw_weight_m=1.0))
+    # the push went through in both: the torso moved forward along the rail
+    assert d_free[0] > 0.1 and d_held[0] > 0.1
+    # the welded hand does not turn in the world: the torso's yaw is minus the hand's relative yaw
+    assert abs(dpsi_free + free[-1]) < 2e-3 and abs(dpsi_held + held[-1]) < 2e-3
+    # measured: free 0.168 rad peak, 0.147 at the end; held 0.045 peak (a 12 N m wrist-yaw joint
+    # and the servo's stiffness bound the hold, so not zero)
+    assert np.abs(free).max() > 0.12
+    assert np.abs(held).max() < 0.35 * np.abs(free).max()
+    assert abs(held[-1]) < 0.4 * abs(free[-1])
+
+
+def test_yaw_hold_off_in_double_support_and_validated():
+    # with both hands held the hold is off: the same steps, bit for bit, as the default tracker
+    def run(tracker):
+        env = gym.make("EvaHandrail-v0", tracker=tracker)
+        env.reset(seed=0)
+        a = _hold_action(env.unwrapped)
+        out = []
+        for k in range(40):
+            a[0] = a[4] = -0.5 * min(1.0, k / 20)
+            out.append(env.step(a)[0])
+        return np.array(out)
+    assert np.array_equal(run(JointServoTracker()), run(JointServoTracker(hold_yaw_weight_m=1.0)))
+    assert not np.array_equal(run(JointServoTracker()),
+                              run(JointServoTracker(hold_yaw_weight_m=1.0, hold_yaw_double_support=True)))
+    for kw in ({"hold_yaw_weight_m": -1.0}, {"hold_yaw_weight_m": float("nan")}, {"max_yaw_error_rad": 0.0}):
+        with pytest.raises(ValueError, match=next(iter(kw))):
+            JointServoTracker(**kw)
+
+
 def test_per_physics_step_tracker_protocol():
     tracker = CartesianImpedanceTracker()
     assert isinstance(tracker, HandTracker) and isinstance(JointServoTracker(), HandTracker)
