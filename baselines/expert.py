@@ -14,13 +14,16 @@ then a grasp command). Two modes per hand, decided by the plan's grasp schedule:
   the planned point, so that the latch (3 cm, 0.1 m/s) catches it there; it opens when the plan's
   grasp ends (held back while the other hand is not latched: never let go of both).
 
-Drift handling (:meth:`PlanExpert.replan`): the planner starts only from a double-support pose
-with both hands at their nominal box centres (``plan_scenario`` refuses other starts), so a
-mid-crawl state cannot be handed to it. What is replanned from the current state is the torso
-reference: on drift beyond ``replan_threshold_m`` the remaining torso reference becomes the
-current pose blended into the plan with a min-jerk over ``replan_blend_s`` (the plan warm-starts
-it; grasp points and times are kept), instead of a step that the stance servo would chase with
-grip forces over the limit.
+Drift handling (:meth:`PlanExpert.replan`, on drift beyond ``replan_threshold_m``):
+
+- with a ``replanner`` (:class:`baselines.replanning.PlannerReplanner`), the planner re-solves the
+  rest of the crawl from the measured torso state and the executed holds, warm-started, and the
+  expert continues on the new plan (its reference blends from the executed pose into it by the
+  replan node, a fraction of a second ahead);
+- without one, or when the planner cannot (infeasible late in a plan, a schedule mismatch), the
+  torso reference alone is replanned locally: the current pose blended into the plan with a
+  min-jerk over ``replan_blend_s`` (grasp points and times kept), instead of a step that the
+  stance servo would chase with grip forces over the limit.
 """
 from __future__ import annotations
 
@@ -76,8 +79,9 @@ def _min_jerk(s):
 class PlanExpert:
     """``action = expert(obs, info)`` carrying out ``plan`` in ``env`` (an EvaHandrailEnv, unwrapped or not)."""
 
-    def __init__(self, plan, env, params: ExpertParams | None = None):
-        self.plan = plan
+    def __init__(self, plan, env, params: ExpertParams | None = None, replanner=None):
+        self.plan = self.initial_plan = plan
+        self.replanner = replanner
         self.env = env.unwrapped
         if getattr(self.env, "control_mode", None) != "hand_target":
             raise ValueError("PlanExpert: env.control_mode must be 'hand_target'")
@@ -88,13 +92,19 @@ class PlanExpert:
         self.eps = np.asarray(rb.workspace_half_extent_m, float)
         self.T = float(self.env.scenario.duration)
         self.dt = float(self.env.dt)
+        if self.p.attitude not in ("yaw", "full"):
+            raise ValueError(f"ExpertParams.attitude: expected 'yaw' or 'full', got {self.p.attitude!r}")
+        self._load(plan)
+        self.reset()
+
+    def _load(self, plan) -> None:
+        """Sample ``plan`` at the control rate (the expert indexes samples, no polynomial work per step)."""
+        rb = self.env.robot
+        self.plan = plan
         self.schedule = plan.grasp_schedule()
-        # dense plan samples at the control rate: the expert indexes them, no polynomial work per step
         S = plan.sample_rate(1.0 / self.dt)
         self._S = S
         self._t = S["t"]
-        if self.p.attitude not in ("yaw", "full"):
-            raise ValueError(f"ExpertParams.attitude: expected 'yaw' or 'full', got {self.p.attitude!r}")
         self._rpy = S["rpy"].copy()
         if self.p.attitude == "yaw":
             self._rpy[:, :2] = 0.0
@@ -103,16 +113,24 @@ class PlanExpert:
         surf = self.env.scenario.surface
         z_min = np.asarray(surf.height_at(self._o[:, 0], self._o[:, 1]), float) + rb.safety_distance_m + self.p.height_margin_m
         self._o[:, 2] = np.maximum(self._o[:, 2], z_min)
-        self.reset()
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
-        """Clear the integrators, the replan offset and the logs (call after env.reset)."""
+        """Back to the initial plan; clear the integrators, the replan offset and the logs (call after env.reset)."""
+        if self.plan is not self.initial_plan:
+            self._load(self.initial_plan)
+        if self.replanner is not None:
+            self.replanner.reset()
         self._integ = np.zeros((2, 3))
         self._offset0 = np.zeros(3)
         self._yaw_offset0 = 0.0
         self._blend_t0 = -np.inf
+        self._blend_s = self.p.replan_blend_s
         self.n_replans = 0
+        self.n_planner_replans = 0
+        self.latch_plan_points = {h: [] for h in HANDS}
+        """Per hand, for each latch after the start, the planned point of that grasp in the plan
+        in force when it latched (a planner replan may move grasps not yet begun)."""
         self._latched_prev = np.array([h in self.env.scenario.start.grasping for h in HANDS])
         self.log = {"t": [], "o_des_W": [], "rpy_des": [], "o_W": [], "rpy": [], "cmd": [], "latched": [],
                     "wrench_W": []}
@@ -120,13 +138,14 @@ class PlanExpert:
     def _time(self) -> float:
         return float(self.env.data.time)
 
-    def reference(self, t_s: float):
-        """Planned torso origin (m, world) and rpy (rad) at t_s, with any replan blend applied."""
+    def reference(self, t_s: float, blend: bool = True):
+        """Planned torso origin (m, world), rotation and rpy (rad) at t_s, with any replan blend
+        applied (``blend=False``: the plan's own, as the expert follows it)."""
         i = int(np.clip(round(t_s / self.dt), 0, len(self._t) - 1))
         o, R = self._o[i].copy(), self._R[i]
         rpy = self._rpy[i].copy()
-        if np.isfinite(self._blend_t0):
-            w = 1.0 - _min_jerk((t_s - self._blend_t0) / self.p.replan_blend_s)
+        if blend and np.isfinite(self._blend_t0):
+            w = 1.0 - _min_jerk((t_s - self._blend_t0) / self._blend_s)
             o += w * self._offset0
             rpy[2] += w * self._yaw_offset0
             R = rpy_to_matrix(rpy)
@@ -134,9 +153,19 @@ class PlanExpert:
         return o, R, rpy
 
     def replan(self, t_s: float | None = None) -> None:
-        """Replan the torso reference from the current state: start at the executed pose, blend into the plan."""
+        """Replan from the current state: with the planner when a replanner is set and it succeeds
+        (blend into the new plan by its replan node), else the torso reference alone (blend into
+        the plan over ``replan_blend_s``)."""
         t = self._time() if t_s is None else t_s
-        o_ref, _, rpy_ref = self.reference(t)
+        self._blend_s = self.p.replan_blend_s
+        if self.replanner is not None:
+            out = self.replanner(self, t)
+            if out is not None:
+                new_plan, t_node = out
+                self._load(new_plan)
+                self._blend_t0 = -np.inf  # the new plan already starts from the measured state
+                self._blend_s = max(t_node - t, 2 * self.dt)
+                self.n_planner_replans += 1
         d = self.env.data
         o = d.xpos[self.env.torso_body_id].copy()
         rpy = matrix_to_rpy(d.xmat[self.env.torso_body_id])
@@ -169,6 +198,11 @@ class PlanExpert:
         sl = env.observation_structure
         latched_now = np.asarray(obs[sl["latched"]], float) > 0.5
         new_latch = bool(np.any(latched_now & ~self._latched_prev))
+        for i in np.flatnonzero(latched_now & ~self._latched_prev):
+            pts = self.latch_plan_points[HANDS[i]]
+            rows = self.schedule[HANDS[i]]
+            k = len(pts) + 1  # the hand's k-th latch is its grasp k (grasp 0 is the start)
+            pts.append(np.asarray(rows[k]["point_W"], float) if k < len(rows) else None)
         self._latched_prev = latched_now
         drift = np.linalg.norm(o - self.reference(t)[0]) > p.replan_threshold_m
         if p.replan and (drift or (p.replan_on_latch and new_latch)):

@@ -67,10 +67,12 @@ class RolloutResult:
     frames: list = field(default_factory=list)
 
 
-def grasp_point_errors(plan, events: list, t_end_s: float = np.inf) -> tuple[dict, int]:
+def grasp_point_errors(plan, events: list, t_end_s: float = np.inf, planned_points: dict | None = None) -> tuple[dict, int]:
     """Per hand the distances (m) of each executed latch to its planned grasp point, and the missed count.
 
-    The k-th latch of a hand after the start is matched with the hand's grasp k (grasp 0 is the start).
+    The k-th latch of a hand after the start is matched with the hand's grasp k (grasp 0 is the
+    start). ``planned_points`` (per hand, the planned point of each latch when it latched:
+    ``PlanExpert.latch_plan_points``) overrides ``plan``'s points, for a plan replanned on the way.
     """
     sched = plan.grasp_schedule()
     errs, missed = {}, 0
@@ -78,14 +80,39 @@ def grasp_point_errors(plan, events: list, t_end_s: float = np.inf) -> tuple[dic
         pts = [np.asarray(e["point_W"]) for e in events if e["hand"] == h and e["kind"] == "grasp"]
         # a grasp planned to start after the episode ended (the env terminates on success) is not due
         planned = [np.asarray(r["point_W"]) for r in sched[h][1:] if r["t_start_s"] < t_end_s]
+        if planned_points is not None:
+            planned = [q if k >= len(planned_points[h]) or planned_points[h][k] is None else planned_points[h][k]
+                       for k, q in enumerate(planned)]
         errs[h] = [float(np.linalg.norm(p - q)) for p, q in zip(pts, planned)]
         missed += max(0, len(planned) - len(pts))
     return errs, missed
 
 
+_RESULTS: dict = {}
+
+
+def planner_result(scenario_name: str):
+    """The planner's solved PlanResult of a built-in scenario, solved once per process (the
+    planner replanner warm-starts from its solver state, which a saved plan does not keep)."""
+    if scenario_name not in _RESULTS:
+        from baselines.planner.solve import plan_scenario
+
+        res = plan_scenario(scenario_name)
+        if not res.success:
+            raise RuntimeError(f"planner failed on {scenario_name}: {res.reason}")
+        _RESULTS[scenario_name] = res
+    return _RESULTS[scenario_name]
+
+
 def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params: ExpertParams | None = None,
-            env_kwargs: dict | None = None, wrappers=(), render: bool = False, env=None) -> RolloutResult:
-    """One expert episode; metrics per issue 6 (units in the keys)."""
+            env_kwargs: dict | None = None, wrappers=(), render: bool = False, env=None,
+            planner_replan: bool = False) -> RolloutResult:
+    """One expert episode; metrics per issue 6 (units in the keys).
+
+    ``planner_replan``: replan with the planner itself from the executed state
+    (:class:`baselines.replanning.PlannerReplanner` on :func:`planner_result`; the expert follows
+    that result's plan); otherwise drift is handled by the expert's local blend.
+    """
     own = env is None
     if own:
         kw = dict(env_kwargs or {})
@@ -95,9 +122,15 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
         for w in wrappers:
             env = w(env)
     u = env.unwrapped
+    replanner = None
+    if planner_replan:
+        from .replanning import PlannerReplanner
+
+        replanner = PlannerReplanner(planner_result(u.scenario.name))
+        plan = replanner.initial.plan
     if plan is None:
         plan = load_plan(u.scenario.name)
-    expert = PlanExpert(plan, env, params or expert_params(u.scenario.name))
+    expert = PlanExpert(plan, env, params or expert_params(u.scenario.name), replanner=replanner)
     obs, info = env.reset(seed=seed)
     expert.reset()
     events, frames = [], []
@@ -109,7 +142,7 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
         events += info["grasp_events"]
         if render and len(frames) < 10_000 and int(round(u.data.time / u.dt)) % 2 == 0:
             frames.append(env.render())
-    errs, missed = grasp_point_errors(plan, events, float(u.data.time))
+    errs, missed = grasp_point_errors(expert.plan, events, float(u.data.time), expert.latch_plan_points)
     slips = sum(e["kind"] == "slip" for e in events)
     yaw_err = float(abs(np.angle(np.exp(1j * (info["torso_rpy"][2] - _goal_yaw(u))))))
     all_errs = [x for v in errs.values() for x in v]
@@ -126,6 +159,8 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
         "time_s": float(u.data.time),
         "return": float(ret),
         "n_replans": expert.n_replans,
+        "n_planner_replans": expert.n_planner_replans,
+        "planner_replans": [] if replanner is None else replanner.log,
     }
     metrics["success"] = bool(metrics["final_error_m"] <= POSITION_TOL_M and yaw_err <= YAW_TOL_RAD
                               and missed == 0 and slips == 0 and info["failure"] is None

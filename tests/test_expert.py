@@ -113,3 +113,57 @@ def test_push_replanning_helps():
     without = [rollout(env_id, s, wrappers=(StartKick, TorsoPush),
                        params=expert_params("multi_rail", replan=False)).metrics["success"] for s in seeds]
     assert np.mean(with_rp) > np.mean(without)
+
+
+def test_planner_replan_from_the_executed_state():
+    # Receding horizon with the planner itself: mid-crawl, the torso is kicked, the planner
+    # re-solves from the measured state and the executed holds, and the expert finishes on the
+    # new plan (issue 6). The kick is small enough for the warm start (see replanning.py).
+    import gymnasium as gym
+
+    from baselines.replanning import PlannerReplanner, measured_holds
+    from baselines.rollout import expert_params, planner_result
+
+    res = planner_result("along_rail")
+    env = gym.make("EvaHandrail-v0")
+    u = env.unwrapped
+    with pytest.raises(ValueError, match="handover.*allowed: r, v, yaw"):
+        PlannerReplanner(res, handover=("omega",))
+    # the executed torso's velocity is far off the plan's (servo oscillation, 3-6 cm/s; see
+    # replanning.py): hand over the position only, where the warm start converges
+    rp = PlannerReplanner(res, handover=("r",))
+    ex = PlanExpert(res.plan, env, expert_params("along_rail"), replanner=rp)
+    obs, info = env.reset(seed=0)
+    ex.reset()
+    while u.data.time < 3.5 - 1e-9:
+        obs, _, term, _, info = env.step(ex(obs, info))
+        assert not term
+    holds = measured_holds(env)
+    assert list(holds) == ["left", "right"]
+    ex.replan()
+    assert rp.log and rp.log[-1]["success"], rp.log
+    assert ex.n_planner_replans == 1 and ex.plan is not res.plan
+    new = ex.plan
+    t_n = new.status["replan_from_s"]
+    assert 3.5 <= t_n < 3.5 + 0.5
+    # the new plan holds where the hands hold, and the torso path moved by the measured drift
+    for h in holds:
+        cur = next(r for r in new.grasp_schedule()[h] if r["t_start_s"] <= t_n < r["t_end_s"])
+        assert abs(cur["point_W"][0] - holds[h][0]) < 1e-9
+    # the planned CoM at the replan node moved by the measured drift of the torso
+    drift = rp.log[-1]["drift_m"]
+    assert drift > 0.005
+    shift = new.sample(np.array([t_n]))["r"][0] - res.plan.sample(np.array([t_n]))["r"][0]
+    np.testing.assert_allclose(np.linalg.norm(shift), drift, rtol=1e-6)
+    assert max(new.violations(t_from_s=t_n + 1e-3).values()) <= new.params.violation_tol
+    # the expert carries on on the new plan: the next second without a failure or a slip, the
+    # torso on the new reference (the blend from the executed pose ends at the replan node)
+    events = []
+    while u.data.time < 4.5 - 1e-9:
+        obs, _, term, _, info = env.step(ex(obs, info))
+        events += info["grasp_events"]
+        assert not term
+    assert not any(e["kind"] == "slip" for e in events)
+    assert np.linalg.norm(u.data.xpos[u.torso_body_id] - ex.reference(u.data.time)[0]) < 0.03
+    ex.reset()
+    assert ex.plan is res.plan and rp.current is res

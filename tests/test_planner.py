@@ -314,8 +314,9 @@ def test_replan_from_a_perturbed_state_and_executed_holds(consistency_result):
     q2 = replan(q, t_n + 0.3 * (plan.duration_s - t_n))
     assert q2.success, q2.reason
     assert q2.attempts[0]["iterations"] <= 10
-    # a schedule mismatch is refused with a reason, before any solve
-    hand = next(iter(cur))
+    # a schedule mismatch is refused with a reason, before any solve: a hand whose grasp began
+    # before the node does not hold (a grasp that starts at the node itself may still latch there)
+    hand = next(h for h, r in cur.items() if r["t_start_s"] < t_n - 1e-9)
     bad = replan(consistency_result, t, holds={h: p for h, p in holds.items() if h != hand})
     assert not bad.success and "schedule mismatch" in bad.reason and not bad.attempts
     far = replan(consistency_result, t, holds={**holds, hand: holds[hand] + [0.0, 0.1, 0.0]})

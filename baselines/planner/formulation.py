@@ -557,7 +557,9 @@ class Formulation:
             # barrier, and do not push the warm point away from the bounds.
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
                          "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6,
-                         "ipopt.warm_start_slack_bound_push": 1e-6, "ipopt.mu_strategy": "monotone"})
+                         "ipopt.warm_start_slack_bound_push": 1e-6, "ipopt.mu_strategy": "monotone",
+                         "ipopt.max_iter": int(prm.replan_max_iter),
+                         "ipopt.max_cpu_time": float(prm.replan_max_cpu_time_s)})
         t0 = time.perf_counter()
         solver = ca.nlpsol("planner", "ipopt", {"x": x, "f": self.J, "g": g, "p": p}, opts)
         entry = (solver, x.shape[0], g.shape[0])

@@ -117,6 +117,12 @@ class PlannerParameters:
     max_cpu_time_s: float = 60.0
     """IPOPT max_cpu_time per NLP solve: an infeasible task ends with a reason within this."""
     max_iter: int = 500
+    replan_max_iter: int = 60
+    """IPOPT max_iter of a warm-started replan: one that needs more is of no use to a receding
+    horizon (from its own state a replan takes ~5 iterations, from a perturbed one 15-30; the
+    infeasible ones ran to hundreds before IPOPT said so)."""
+    replan_max_cpu_time_s: float = 2.0
+    """IPOPT max_cpu_time of a warm-started replan, s."""
     tol: float = 1e-6
     acceptable_tol: float = 1e-4
     print_level: int = 0
@@ -133,14 +139,15 @@ class PlannerParameters:
             if not (isinstance(v, (int, float)) and v > 0):
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be a positive number, got {v!r}")
 
-        for name in ("sample_dt_s", "swing_min_s", "swing_speed_max_mps", "swing_max_s", "max_cpu_time_s", "tol",
+        for name in ("sample_dt_s", "swing_min_s", "swing_speed_max_mps", "swing_max_s", "max_cpu_time_s",
+                     "replan_max_cpu_time_s", "tol",
                      "acceptable_tol", "check_dt_s", "violation_tol", "double_support_min_s"):
             pos(name)
         for name in ("mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "rail_end_margin_m", "box_margin_m", "safety_margin_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v >= 0):
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be a number >= 0, got {v!r}")
-        for name in ("segments_per_interval", "max_candidates", "max_iter"):
+        for name in ("segments_per_interval", "max_candidates", "max_iter", "replan_max_iter"):
             v = getattr(self, name)
             if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be an integer >= 1, got {v!r}")

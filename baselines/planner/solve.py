@@ -384,9 +384,11 @@ def _apply_holds(form: Formulation, sched: dict, t_n: float, holds: dict, pv: np
         if h not in HANDS:
             return f"holds: unknown hand {h!r}; allowed: {', '.join(HANDS)}"
     for h in HANDS:
-        cur = [row for row in sched[h] if row["t_start_s"] <= t_n + 1e-9 and t_n < row["t_end_s"] - 1e-9]
         held = holds.get(h)
-        if cur and held is None:
+        # a grasp the plan starts at the node itself is not begun: a free hand may still latch there
+        began = [row for row in sched[h] if row["t_start_s"] < t_n - 1e-9 and t_n < row["t_end_s"] - 1e-9]
+        cur = began or [row for row in sched[h] if abs(row["t_start_s"] - t_n) <= 1e-9]
+        if began and held is None:
             return f"the plan has the {h} hand holding at t = {t_n:.3f} s but it does not hold (schedule mismatch)"
         if held is None:
             continue
