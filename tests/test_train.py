@@ -174,3 +174,42 @@ def test_sac_learns_reach_above_random(tmp_path):
     random = random_policy_success("EvaReach-v0", 10)
     assert final["timesteps"] == 10_000
     assert final["success_rate"] >= random + 0.3, (final["success_rate"], random)
+
+
+def test_curves_table_keeps_budgets_apart_and_merges(tmp_path, monkeypatch):
+    # Finished runs are reused (no training here): two budgets of one variant are two cells, a
+    # second invocation merges with the first, and the table says budget, seeds and wall time.
+    import json
+
+    import yaml
+
+    from train import curves
+
+    runs, out = tmp_path / "runs", tmp_path / "out"
+
+    def fake_run(variant, seed, steps, succ):
+        algo = curves.VARIANTS[variant][0]
+        name = f"{variant}_s{seed}" if steps == curves.SMALL_BUDGET[algo] else f"{variant}_s{seed}_n{steps}"
+        d = runs / "EvaReach-v0" / name
+        d.mkdir(parents=True)
+        (d / "config.yml").write_text(yaml.safe_dump({"timesteps": steps, "wall_time_s": steps / 1000.0}))
+        rows = [{"timesteps": steps // 2, "success_rate": succ / 2}, {"timesteps": steps, "success_rate": succ}]
+        (d / "evaluations.json").write_text(json.dumps(rows))
+
+    small = curves.SMALL_BUDGET["ppo"]
+    fake_run("ppo", 0, small, 0.4)
+    fake_run("ppo", 1, small, 0.6)
+    fake_run("ppo", 0, 1_000_000, 0.9)
+    base = ["--envs", "EvaReach-v0", "--variants", "ppo", "--runs", str(runs), "--out", str(out)]
+    assert curves.main(base + ["--seeds", "0", "1"]) == 0
+    orig = curves.cell_budget
+    monkeypatch.setattr(curves, "cell_budget",
+                        lambda algo, env_id, budget: 1_000_000 if budget == "full" else orig(algo, env_id, budget))
+    assert curves.main(base + ["--seeds", "0", "--budget", "full"]) == 0
+    table = json.loads((out / "table.json").read_text())
+    got = sorted((c["timesteps"], c["seed"], c["final_success"]) for c in table["cells"])
+    assert got == [(small, 0, 0.4), (small, 1, 0.6), (1_000_000, 0, 0.9)]
+    md = (out / "table.md").read_text()
+    assert f"| EvaReach-v0 | ppo | {small:,} | 0, 1 | {small / 1000:.0f} | 0.50 | 0.50 |" in md
+    assert "| EvaReach-v0 | ppo | 1,000,000 | 0 | 1000 | 0.90 | 0.90 |" in md
+    assert len(table["commands"]) == 2 and (out / "curves_EvaReach-v0.png").stat().st_size > 0

@@ -3,8 +3,9 @@
     python -m train.curves [--budget small|full] [--envs ID ...] [--variants sac ppo sac_demos ppo_bc]
                            [--seeds 0 1 2] [--demos ID=DATASET ...] [--runs runs/curves] [--out results/rl]
 
-Each (env, variant, seed) is one ``python -m train`` run in ``RUNS/{env}/{variant}_s{seed}`` (an
-existing finished run is reused, not retrained). The script then draws ``OUT/curves_{env}.png``
+Each (env, variant, seed, budget) is one ``python -m train`` run in ``RUNS/{env}/{variant}_s{seed}``
+(``..._n{steps}`` for a budget other than the small one; an existing finished run is reused, not
+retrained). The script then draws ``OUT/curves_{env}.png``
 (mean and min-max band over seeds) and writes ``OUT/table.md`` and ``OUT/table.json``: per cell the
 budget, the seeds, the wall time, the final and best evaluation success rates. Variants with
 demonstrations need a Minari dataset per env (``--demos EvaReach-v0=eva/reach-expert-v0``); a cell
@@ -36,7 +37,7 @@ def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos
     from train.run import RunSpec, train
 
     algo, _ = VARIANTS[variant]
-    out = runs / env_id / f"{variant}_s{seed}"
+    out = runs / env_id / (f"{variant}_s{seed}" if steps == SMALL_BUDGET[algo] else f"{variant}_s{seed}_n{steps}")
     cfg_path = out / "config.yml"
     if cfg_path.exists() and yaml.safe_load(cfg_path.read_text()).get("timesteps") == steps:
         print(f"reusing {out}")
@@ -57,13 +58,11 @@ def draw(env_id: str, cells: list[dict], out: Path) -> Path:
     import numpy as np
 
     fig, ax = plt.subplots(figsize=(6, 3.6))
-    for variant in VARIANTS:
-        mine = [c for c in cells if c["variant"] == variant]
-        if not mine:
-            continue
+    for variant, budget in sorted({(c["variant"], c["timesteps"]) for c in cells}):
+        mine = [c for c in cells if c["variant"] == variant and c["timesteps"] == budget]
         steps = np.array([s for s, _ in mine[0]["curve"]])
         ys = np.array([[v for _, v in c["curve"]][: len(steps)] for c in mine if len(c["curve"]) >= len(steps)])
-        ax.plot(steps, ys.mean(0), label=f"{variant} ({len(ys)} seed{'s' if len(ys) > 1 else ''})")
+        ax.plot(steps, ys.mean(0), label=f"{variant}, {budget:,} steps ({len(ys)} seed{'s' if len(ys) > 1 else ''})")
         ax.fill_between(steps, ys.min(0), ys.max(0), alpha=0.2)
     ax.set(xlabel="env steps", ylabel="evaluation success rate", ylim=(-0.05, 1.05), title=env_id)
     ax.legend(fontsize=8)
@@ -79,9 +78,9 @@ def write_table(cells: list[dict], skipped: list[str], out: Path, commands: list
     lines = [f"Made by {made}.", "", "| env | variant | budget (steps) | seeds | wall time per run (s) | "
              "final success (mean) | best success (mean) |", "|---|---|---|---|---|---|---|"]
     groups: dict = {}
-    for c in cells:
-        groups.setdefault((c["env"], c["variant"]), []).append(c)
-    for (env, variant), cs in groups.items():
+    for c in sorted(cells, key=lambda c: (c["env"], c["variant"], c["timesteps"], c["seed"])):
+        groups.setdefault((c["env"], c["variant"], c["timesteps"]), []).append(c)
+    for (env, variant, _), cs in groups.items():
         mean = lambda k: sum(c[k] for c in cs) / len(cs)  # noqa: E731
         lines.append(f"| {env} | {variant} | {cs[0]['timesteps']:,} | {', '.join(str(c['seed']) for c in cs)} | "
                      f"{mean('wall_time_s'):.0f} | {mean('final_success'):.2f} | {mean('best_success'):.2f} |")
@@ -115,12 +114,12 @@ def main(argv=None) -> int:
             steps = cell_budget(algo, env_id, args.budget)
             for seed in args.seeds:
                 cells.append(run_cell(env_id, variant, seed, steps, args.runs, demos.get(env_id) if needs_demos else None))
-    # Merge with the cells of earlier invocations (same out folder), newest wins per (env, variant, seed).
+    # Merge with the cells of earlier invocations (same out folder), newest wins per (env, variant, seed, budget).
     previous = args.out / "table.json"
     commands = []
     if previous.exists():
         old = json.loads(previous.read_text())
-        key = lambda c: (c["env"], c["variant"], c["seed"])  # noqa: E731
+        key = lambda c: (c["env"], c["variant"], c["seed"], c["timesteps"])  # noqa: E731
         fresh = {key(c) for c in cells}
         cells = [c for c in old["cells"] if key(c) not in fresh] + cells
         skipped = [s for s in old.get("skipped", []) if not any(s.startswith(f"{c['env']} {c['variant']} ") for c in cells)] + \
