@@ -83,7 +83,8 @@ class PlannerReplanner:
         nodes = plan.t_nodes
         k = int(np.searchsorted(nodes, t - 1e-9))
         if k >= len(nodes) - 1:
-            self.log.append({"t_s": t, "success": False, "reason": "too late: no segment left", "solve_time_s": 0.0})
+            self.log.append({"t_s": t, "t_node_s": float(nodes[-1]), "success": False, "reason": "too late: no segment left",
+                             "solve_time_s": 0.0, "iterations": 0, "drift_m": float("nan")})
             return None
         t_n = float(nodes[max(k, 1)])
         # the deviation measured now, against the expert's reference (origin and yaw)

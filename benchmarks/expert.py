@@ -4,7 +4,11 @@ Keys (per task): expert_success_rate (fraction of seeds meeting issue 6's criter
 error <= 3 cm, yaw <= 0.05 rad, every planned grasp latched within 2 cm of its point, no slip,
 no failure), expert_final_error_m (median final torso position error, m), expert_max_grasp_point_error_m
 (median over seeds of the worst latch-to-plan distance, m), expert_push_success_rate_replan /
-_noreplan (20 N for 0.2 s at t = 3 s, random horizontal direction), expert_episode_wall_s.
+_planner / _noreplan (20 N for 0.2 s at t = 3 s, random horizontal direction; drift handled by the
+expert's local blend, by the planner replanning from the executed state with the blend as its
+fallback, or not at all), expert_planner_replan_success_rate (of the replans the planner
+attempted in those episodes, not refused before solving for a schedule mismatch, the fraction
+that solved), expert_episode_wall_s.
 Starts are perturbed with baselines.perturb.StartKick (random torso twist within 1 cm/s, 0.01 rad/s).
 quick: 5 seeds, no push study; full: 20 seeds (1000..1019, not used for tuning) and the push study.
 """
@@ -22,9 +26,10 @@ SEED0 = 1000
 """Benchmark seeds start here: the expert's settings were chosen on seeds 0..9, these are held out."""
 
 
-def _rate(env_id, seeds, wrappers, **kw):
+def _rate(env_id, seeds, wrappers, planner_replan=False, **kw):
     sc = ENV_SCENARIO[env_id]
-    ms = [rollout(env_id, s, wrappers=wrappers, params=expert_params(sc, **kw)).metrics for s in seeds]
+    ms = [rollout(env_id, s, wrappers=wrappers, params=expert_params(sc, **kw), planner_replan=planner_replan).metrics
+          for s in seeds]
     return ms, float(np.mean([m["success"] for m in ms]))
 
 
@@ -34,6 +39,8 @@ def run(quick: bool) -> dict:
                            "expert_max_grasp_point_error_m", "expert_slip_free_rate", "expert_episode_wall_s")}
     if not quick:
         out["expert_push_success_rate_replan"] = {}
+        out["expert_push_success_rate_planner"] = {}
+        out["expert_planner_replan_success_rate"] = {}
         out["expert_push_success_rate_noreplan"] = {}
     for env_id, sc in ENV_SCENARIO.items():
         t0 = time.perf_counter()
@@ -46,6 +53,10 @@ def run(quick: bool) -> dict:
         out["expert_slip_free_rate"][sc] = float(np.mean([m["slips"] == 0 for m in ms]))
         if not quick:
             _, out["expert_push_success_rate_replan"][sc] = _rate(env_id, seeds, (StartKick, TorsoPush))
+            ms_p, out["expert_push_success_rate_planner"][sc] = _rate(env_id, seeds, (StartKick, TorsoPush),
+                                                                      planner_replan=True)
+            tries = [r["success"] for m in ms_p for r in m["planner_replans"] if r["iterations"] > 0]
+            out["expert_planner_replan_success_rate"][sc] = float(np.mean(tries)) if tries else float("nan")
             _, out["expert_push_success_rate_noreplan"][sc] = _rate(env_id, seeds, (StartKick, TorsoPush), replan=False)
     return out
 

@@ -9,7 +9,9 @@ and `planner_total_time_s` is the end-to-end plan_scenario time of the first, bu
 
 quick=True: consistency and along_rail (3 repeats), and a replan of consistency.
 quick=False: also multi_rail and surface with N = 2, 4, 6 (5 repeats), replans of along_rail and
-multi_rail, and 50 random variants each of along_rail and multi_rail
+multi_rail (from the plan's own state at T/2, and from every node of a perturbed state:
+`planner_replan_perturbed_success_rate`, see :func:`replan_perturbed`), and 50 random variants
+each of along_rail and multi_rail
 (`planner_robustness_rate`): goal moved by up to 0.2 m along the rails and 0.02 m across, goal
 yaw drawn in [-0.3, 0.3] rad, every rail end moved by up to 0.05 m along and (unless a hand
 starts on it) 0.01 m across. Slow: a failing variant can take minutes (max_candidates NLPs).
@@ -88,12 +90,37 @@ def replan_mid(res, frac: float = 0.5) -> dict:
             "solve_cpu_s": a.get("solve_cpu_s", float("nan")), "iterations": a.get("iterations", 0)}
 
 
+def replan_perturbed(res, offset_m: float = 0.005) -> tuple[float, list]:
+    """(success rate, rows) of warm-started replans from every interior node of a solved plan,
+    from a perturbed state: torso CoM +offset in x and -0.6 offset in y, velocity +offset per
+    second in x, each current hold moved offset along its rail (what an executed crawl hands
+    the planner; see results/planner/README.md for why late nodes fail)."""
+    plan = res.plan
+    sched = plan.grasp_schedule()
+    rows = []
+    for n0 in range(1, len(plan.t_nodes) - 2):
+        t_n = float(plan.t_nodes[n0])
+        holds = {}
+        for h, rs in sched.items():
+            cur = [r for r in rs if r["t_start_s"] < t_n - 1e-9 and t_n < r["t_end_s"] - 1e-9]
+            if cur:
+                holds[h] = np.asarray(cur[0]["point_W"]) + [offset_m, 0.0, 0.0]
+        S = plan.sample(np.array([t_n]))
+        state = {"r": S["r"][0] + [offset_m, -0.6 * offset_m, 0.0], "v": S["v"][0] + [offset_m, 0.0, 0.0]}
+        q = replan(res, t_n, state, holds=holds)
+        a = q.attempts[-1] if q.attempts else {}
+        rows.append({"t_node_s": t_n, "holds": sorted(holds), "success": q.success,
+                     "iterations": a.get("iterations", 0), "solve_time_s": a.get("solve_time_s", 0.0),
+                     "reason": q.reason[:200]})
+    return float(np.mean([r["success"] for r in rows])), rows
+
+
 def run(quick: bool) -> dict:
     """Solve the cases; returns benchmark keys -> {case: number} or a number."""
     keys = ("planner_solve_time_s", "planner_solve_cpu_s", "planner_build_time_s", "planner_total_time_s",
             "planner_iterations", "planner_n_variables", "planner_n_constraints", "planner_max_violation",
             "planner_success", "planner_replan_time_s", "planner_replan_cpu_s", "planner_replan_iterations",
-            "planner_replan_success")
+            "planner_replan_success", "planner_replan_perturbed_success_rate")
     out = {k: {} for k in keys}
     repeats = 3 if quick else 5
     replan_cases = ("consistency",) if quick else ("consistency", "along_rail", "multi_rail")
@@ -117,6 +144,8 @@ def run(quick: bool) -> dict:
             out["planner_replan_cpu_s"][name] = rp["solve_cpu_s"]
             out["planner_replan_iterations"][name] = rp["iterations"]
             out["planner_replan_success"][name] = float(rp["success"])
+            if not quick:
+                out["planner_replan_perturbed_success_rate"][name] = replan_perturbed(runs[-1])[0]
     if not quick:
         out["planner_robustness_rate"] = {b: robustness(b)[0] for b in ("along_rail", "multi_rail")}
     return out
