@@ -78,8 +78,7 @@ class StartKick(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, info = self.env.reset(**kw)
         u = self.env.unwrapped
         rng = u.np_random
-        u.data.qvel[0:3] += rng.uniform(-self.v_mps, self.v_mps, 3)
-        u.data.qvel[3:6] += rng.uniform(-self.w_radps, self.w_radps, 3)
-        mujoco.mj_forward(u.model, u.data)
-        u._observe()
-        return u._obs.copy(), info
+        qvel = u.data.qvel.copy()
+        qvel[0:3] += rng.uniform(-self.v_mps, self.v_mps, 3)
+        qvel[3:6] += rng.uniform(-self.w_radps, self.w_radps, 3)
+        return u.set_state(u.data.qpos, qvel), info

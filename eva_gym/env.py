@@ -456,6 +456,26 @@ class EvaHandrailEnv(gym.Env):
             self.render()
         return self._obs.copy(), self._info([], None, False, None)
 
+    def set_state(self, qpos, qvel) -> np.ndarray:
+        """Set the MuJoCo state (as Gymnasium's MujocoEnv.set_state) and return the observation of it.
+
+        For perturbations and tests between steps: ``qpos`` (model.nq,) and ``qvel`` (model.nv,)
+        must be finite; held grasps stay held (their welds act from the next step on).
+        """
+        m, d = self.model, self.data
+        qpos, qvel = np.asarray(qpos, float), np.asarray(qvel, float)
+        for name, v, n in (("qpos", qpos, m.nq), ("qvel", qvel, m.nv)):
+            if v.shape != (n,):
+                raise ValueError(f"set_state: {name} must have shape ({n},), got {v.shape}")
+            if not np.isfinite(v).all():
+                raise ValueError(f"set_state: {name} has a non-finite value at index {np.flatnonzero(~np.isfinite(v)).tolist()}")
+        d.qpos[:] = qpos
+        d.qvel[:] = qvel
+        mujoco.mj_forward(m, d)
+        self._observe()
+        self._goal_distance = self.task.distance(self)
+        return self._obs.copy()
+
     @property
     def _servo(self) -> bool:
         return self.tracker is not None and not self.tracker.per_physics_step

@@ -587,3 +587,22 @@ def test_public_accessors():
     u.goal_position_W[0] = 99.0  # a copy: the env's goal is not changed through it
     assert u.goal_position_W[0] != 99.0
     env.close()
+
+
+def test_set_state_observes_the_new_state_and_checks_its_input():
+    env = gym.make("EvaHandrail-v0")
+    u = env.unwrapped
+    env.reset(seed=0)
+    sl = u.observation_structure
+    qvel = u.data.qvel.copy()
+    qvel[0] += 0.02  # the torso's x velocity (world frame, free joint)
+    obs = u.set_state(u.data.qpos.copy(), qvel)
+    assert obs[sl["torso_linear_velocity_W"]][0] == pytest.approx(qvel[0])
+    np.testing.assert_array_equal(obs, u._obs)
+    assert u.latch.holds["left"] is not None and u.latch.holds["right"] is not None
+    with pytest.raises(ValueError, match=r"qpos must have shape"):
+        u.set_state(u.data.qpos[:-1], qvel)
+    bad = qvel.copy()
+    bad[3] = np.nan
+    with pytest.raises(ValueError, match=r"qvel has a non-finite value at index \[3\]"):
+        u.set_state(u.data.qpos, bad)
