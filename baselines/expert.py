@@ -124,8 +124,9 @@ class PlanExpert:
         self._integ = np.zeros((2, 3))
         self._offset0 = np.zeros(3)
         self._yaw_offset0 = 0.0
-        self._blend_t0 = -np.inf
-        self._blend_s = self.p.replan_blend_s
+        # (start, duration) of the position and the yaw offsets' min-jerk fade, s
+        self._blend_t0 = self._yaw_blend_t0 = -np.inf
+        self._blend_s = self._yaw_blend_s = self.p.replan_blend_s
         self.n_replans = 0
         self.n_planner_replans = 0
         self.latch_plan_points = {h: [] for h in HANDS}
@@ -145,9 +146,8 @@ class PlanExpert:
         o, R = self._o[i].copy(), self._R[i]
         rpy = self._rpy[i].copy()
         if blend and np.isfinite(self._blend_t0):
-            w = 1.0 - _min_jerk((t_s - self._blend_t0) / self._blend_s)
-            o += w * self._offset0
-            rpy[2] += w * self._yaw_offset0
+            o += (1.0 - _min_jerk((t_s - self._blend_t0) / self._blend_s)) * self._offset0
+            rpy[2] += (1.0 - _min_jerk((t_s - self._yaw_blend_t0) / self._yaw_blend_s)) * self._yaw_offset0
             R = rpy_to_matrix(rpy)
             o[2] = max(o[2], self._o[i, 2])  # a replan never lowers the torso below the clamped plan
         return o, R, rpy
@@ -157,14 +157,18 @@ class PlanExpert:
         (blend into the new plan by its replan node), else the torso reference alone (blend into
         the plan over ``replan_blend_s``)."""
         t = self._time() if t_s is None else t_s
-        self._blend_s = self.p.replan_blend_s
+        blend = {"r": (t, self.p.replan_blend_s), "yaw": (t, self.p.replan_blend_s)}
         if self.replanner is not None:
             out = self.replanner(self, t)
             if out is not None:
-                new_plan, t_node = out
+                new_plan, t_node, handed = out
                 self._load(new_plan)
-                self._blend_t0 = -np.inf  # the new plan already starts from the measured state
-                self._blend_s = max(t_node - t, 2 * self.dt)
+                # the new plan equals the old one before its node and carries the deviations handed
+                # over from the node on: keep those as the reference's offset until the node, then
+                # hand over to the new plan; the others fade as in a local replan
+                for k in handed:
+                    if k in blend:
+                        blend[k] = (t_node, 2 * self.dt)
                 self.n_planner_replans += 1
         d = self.env.data
         o = d.xpos[self.env.torso_body_id].copy()
@@ -172,7 +176,7 @@ class PlanExpert:
         i = int(np.clip(round(t / self.dt), 0, len(self._t) - 1))
         self._offset0 = o - self._o[i]
         self._yaw_offset0 = float(np.angle(np.exp(1j * (rpy[2] - self._rpy[i][2]))))
-        self._blend_t0 = t
+        (self._blend_t0, self._blend_s), (self._yaw_blend_t0, self._yaw_blend_s) = blend["r"], blend["yaw"]
         self.n_replans += 1
 
     def _grasp_rows(self, hand: str, t: float):

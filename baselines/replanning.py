@@ -72,7 +72,8 @@ class PlannerReplanner:
         self._t_last = -np.inf
 
     def __call__(self, expert, t: float):
-        """Try a replan at time t; the new Plan and its node time, or None (reason in self.log)."""
+        """Try a replan at time t: (new Plan, its node time, the deviations handed over), or None
+        (the reason in self.log)."""
         from baselines.planner.solve import replan
 
         if t - self._t_last < self.min_interval_s:
@@ -117,4 +118,4 @@ class PlannerReplanner:
         if not q.success:
             return None
         self.current = q
-        return q.plan, t_n
+        return q.plan, t_n, self.handover
