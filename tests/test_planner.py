@@ -32,6 +32,10 @@ def test_parameters_refuse_bad_values_naming_the_field():
         PlannerParameters(swing_min_s=-1.0)
     with pytest.raises(PlannerParameterError, match="unknown field 'foo'"):
         PlannerParameters.from_dict({"foo": 1})
+    with pytest.raises(PlannerParameterError, match="mumps_scaling: must be True or False"):
+        PlannerParameters(mumps_scaling=1)
+    with pytest.raises(PlannerParameterError, match="replan_max_iter"):
+        PlannerParameters(replan_max_iter=0)
 
 
 def test_timeline_alternates_swings_and_keeps_force_zero_in_swings():

@@ -545,6 +545,8 @@ class Formulation:
             "ipopt.print_level": int(prm.print_level),
             "ipopt.linear_solver": "mumps",
             "ipopt.mumps_pivot_order": int(prm.mumps_pivot_order),
+            "ipopt.mumps_permuting_scaling": 7 if prm.mumps_scaling else 0,
+            "ipopt.mumps_scaling": 77 if prm.mumps_scaling else 0,
             "ipopt.mu_strategy": prm.mu_strategy,
             "ipopt.mu_oracle": prm.mu_oracle,
             "ipopt.sb": "yes",

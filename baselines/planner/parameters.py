@@ -114,6 +114,12 @@ class PlannerParameters:
     mumps_pivot_order: int = 0
     """MUMPS fill-reducing ordering (0 AMD, 2 AMF, 5 METIS, 6 QAMD, 7 automatic): AMD was the
     fastest on these KKT systems (~15 % below automatic on along_rail)."""
+    mumps_scaling: bool = False
+    """MUMPS's own matrix scaling (IPOPT's mumps_permuting_scaling 7 and mumps_scaling 77 when
+    True; 0 and 0 when False). Off: the same iterations on consistency, along_rail and
+    multi_rail (49, 43, 84), solves 10-20 % faster (median of 3: 0.42 / 1.01 / 3.96 s against
+    0.51 / 1.25 / 4.34 s), and no second MUMPS thread spinning through every factorisation (with
+    it, CPU time was twice the wall time on this 2-core machine)."""
     max_cpu_time_s: float = 60.0
     """IPOPT max_cpu_time per NLP solve: an infeasible task ends with a reason within this."""
     max_iter: int = 500
@@ -160,6 +166,8 @@ class PlannerParameters:
         if self.mu_oracle not in MU_ORACLES:
             raise PlannerParameterError(
                 f"PlannerParameters.mu_oracle: {self.mu_oracle!r}; allowed: {', '.join(MU_ORACLES)}")
+        if not isinstance(self.mumps_scaling, bool):
+            raise PlannerParameterError(f"PlannerParameters.mumps_scaling: must be True or False, got {self.mumps_scaling!r}")
         if self.mumps_pivot_order not in MUMPS_ORDERS:
             raise PlannerParameterError(
                 f"PlannerParameters.mumps_pivot_order: {self.mumps_pivot_order!r}; allowed: {MUMPS_ORDERS}")
