@@ -21,6 +21,11 @@ What is handed over, in the planner's model (constant nominal inertia, CoM = tor
 
 The solve is synchronous: the simulation waits for it (a 10 Hz receding horizon on hardware
 would start the plan one solve time ahead; the solve times are logged).
+
+Measured (results/expert/README.md, "Replanning"): in the benchmark's push episodes none of the
+planner's tries solved. The executed torso's velocity is 3-20 cm/s and its yaw up to 0.14 rad
+off the plan's, more than the warm-started NLP can absorb with the force nodes left. With
+``handover=("r",)`` (position only) a replan in double support solves in 15-24 iterations.
 """
 from __future__ import annotations
 
