@@ -201,8 +201,9 @@ class PlanExpert:
 
         sl = env.observation_structure
         latched_now = np.asarray(obs[sl["latched"]], float) > 0.5
-        new_latch = bool(np.any(latched_now & ~self._latched_prev))
-        for i in np.flatnonzero(latched_now & ~self._latched_prev):
+        rising = latched_now & ~self._latched_prev
+        new_latch = bool(rising.any())
+        for i in np.flatnonzero(rising):
             pts = self.latch_plan_points[HANDS[i]]
             rows = self.schedule[HANDS[i]]
             k = len(pts) + 1  # the hand's k-th latch is its grasp k (grasp 0 is the start)

@@ -100,11 +100,7 @@ def replan_perturbed(res, offset_m: float = 0.005) -> tuple[float, list]:
     rows = []
     for n0 in range(1, len(plan.t_nodes) - 2):
         t_n = float(plan.t_nodes[n0])
-        holds = {}
-        for h, rs in sched.items():
-            cur = [r for r in rs if r["t_start_s"] < t_n - 1e-9 and t_n < r["t_end_s"] - 1e-9]
-            if cur:
-                holds[h] = np.asarray(cur[0]["point_W"]) + [offset_m, 0.0, 0.0]
+        holds = {h: np.asarray(r["point_W"]) + [offset_m, 0.0, 0.0] for h, r in plan.held_grasps(t_n, sched).items()}
         S = plan.sample(np.array([t_n]))
         state = {"r": S["r"][0] + [offset_m, -0.6 * offset_m, 0.0], "v": S["v"][0] + [offset_m, 0.0, 0.0]}
         q = replan(res, t_n, state, holds=holds)

@@ -188,9 +188,7 @@ def test_curves_table_keeps_budgets_apart_and_merges(tmp_path, monkeypatch):
     runs, out = tmp_path / "runs", tmp_path / "out"
 
     def fake_run(variant, seed, steps, succ):
-        algo = curves.VARIANTS[variant][0]
-        name = f"{variant}_s{seed}" if steps == curves.SMALL_BUDGET[algo] else f"{variant}_s{seed}_n{steps}"
-        d = runs / "EvaReach-v0" / name
+        d = curves.run_dir(runs, "EvaReach-v0", variant, seed, steps)
         d.mkdir(parents=True)
         (d / "config.yml").write_text(yaml.safe_dump({"timesteps": steps, "wall_time_s": steps / 1000.0}))
         rows = [{"timesteps": steps // 2, "success_rate": succ / 2}, {"timesteps": steps, "success_rate": succ}]
@@ -200,6 +198,7 @@ def test_curves_table_keeps_budgets_apart_and_merges(tmp_path, monkeypatch):
     fake_run("ppo", 0, small, 0.4)
     fake_run("ppo", 1, small, 0.6)
     fake_run("ppo", 0, 1_000_000, 0.9)
+    assert sorted(p.name for p in (runs / "EvaReach-v0").iterdir()) == ["ppo_s0", "ppo_s0_n1000000", "ppo_s1"]
     base = ["--envs", "EvaReach-v0", "--variants", "ppo", "--runs", str(runs), "--out", str(out)]
     assert curves.main(base + ["--seeds", "0", "1"]) == 0
     orig = curves.cell_budget

@@ -33,11 +33,17 @@ def cell_budget(algo: str, env_id: str, budget: str) -> int:
     return min(full, SMALL_BUDGET[algo]) if budget == "small" else full
 
 
+def run_dir(runs: Path, env_id: str, variant: str, seed: int, steps: int) -> Path:
+    """The run folder of a cell: ``{variant}_s{seed}``, with ``_n{steps}`` unless the small budget."""
+    small = steps == SMALL_BUDGET[VARIANTS[variant][0]]
+    return runs / env_id / (f"{variant}_s{seed}" if small else f"{variant}_s{seed}_n{steps}")
+
+
 def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos: str | None) -> dict:
     from train.run import RunSpec, train
 
     algo, _ = VARIANTS[variant]
-    out = runs / env_id / (f"{variant}_s{seed}" if steps == SMALL_BUDGET[algo] else f"{variant}_s{seed}_n{steps}")
+    out = run_dir(runs, env_id, variant, seed, steps)
     cfg_path = out / "config.yml"
     if cfg_path.exists() and yaml.safe_load(cfg_path.read_text()).get("timesteps") == steps:
         print(f"reusing {out}")

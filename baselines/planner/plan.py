@@ -209,6 +209,17 @@ class Plan:
             out[h] = rows
         return out
 
+    def held_grasps(self, t_s: float, schedule: dict | None = None) -> dict:
+        """{hand: schedule row} of the grasps begun before t_s and not yet ended (a grasp that
+        starts at t_s itself is not begun); ``schedule`` is :meth:`grasp_schedule`, if at hand."""
+        sched = self.grasp_schedule() if schedule is None else schedule
+        out = {}
+        for h, rows in sched.items():
+            for row in rows:
+                if row["t_start_s"] < t_s - 1e-9 and t_s < row["t_end_s"] - 1e-9:
+                    out[h] = row
+        return out
+
     # ------------------------------------------------------------------ dense verification
     def violations(self, dt_s: float | None = None, t_from_s: float = 0.0) -> dict:
         """Every Table 1 constraint checked at dt_s (default params.check_dt_s = 1 ms), on

@@ -47,7 +47,7 @@ class PlanResult:
     """Per solved candidate: description, status, iterations, solve_time_s, cost, max_violation."""
     total_time_s: float = 0.0
     warm: tuple | None = field(default=None, repr=False)
-    """(Formulation, Solution) of the returned plan: what :func:`replan` warm-starts from."""
+    """(Formulation, Solution, parameter vector) of the returned plan: what :func:`replan` warm-starts from."""
 
     @property
     def solve_time_s(self) -> float:
@@ -251,7 +251,7 @@ def plan_scenario(scenario, params: PlannerParameters | None = None, robot: Robo
             row["status"] += f" but dense check failed: {worst} = {viol[worst]:.3g}"
             continue
         if sol.cost < best_cost:
-            best, best_cost, best_warm = plan, sol.cost, (form, sol)
+            best, best_cost, best_warm = plan, sol.cost, (form, sol, np.concatenate(form.nlp.p_val))
         if prm.stop_at_first_success:
             break
     if best is None:
@@ -292,8 +292,7 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: d
     t0 = time.perf_counter()
     if previous is None or not previous.success or previous.warm is None:
         return PlanResult(False, "replan: the previous result has no solved plan to start from")
-    form, sol = previous.warm[:2]
-    pv = previous.warm[2] if len(previous.warm) > 2 else np.concatenate(form.nlp.p_val)
+    form, sol, pv = previous.warm
     pv = pv.copy()
     plan = previous.plan
     tl, nlp, ns = form.tl, form.nlp, form.substeps
@@ -332,7 +331,7 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: d
     # Grasps and swings already begun are committed.
     sched = plan.grasp_schedule()
     if holds is not None:
-        why = _apply_holds(form, sched, t_n, holds, pv, fix)
+        why = _apply_holds(form, plan, sched, t_n, holds, pv, fix)
         if why:
             return PlanResult(False, f"replan: {why}", None, [], time.perf_counter() - t0)
     for h in HANDS:
@@ -377,16 +376,17 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: d
     return PlanResult(True, "", out, [row], time.perf_counter() - t0, warm=(form, new, pv))
 
 
-def _apply_holds(form: Formulation, sched: dict, t_n: float, holds: dict, pv: np.ndarray, fix) -> str:
+def _apply_holds(form: Formulation, plan: Plan, sched: dict, t_n: float, holds: dict, pv: np.ndarray, fix) -> str:
     """Commit the executed holds as the current grasps' points (see :func:`replan`); '' or a reason."""
     nlp = form.nlp
     for h in holds:
         if h not in HANDS:
             return f"holds: unknown hand {h!r}; allowed: {', '.join(HANDS)}"
+    begun = plan.held_grasps(t_n, sched)
     for h in HANDS:
         held = holds.get(h)
         # a grasp the plan starts at the node itself is not begun: a free hand may still latch there
-        began = [row for row in sched[h] if row["t_start_s"] < t_n - 1e-9 and t_n < row["t_end_s"] - 1e-9]
+        began = [begun[h]] if h in begun else []
         cur = began or [row for row in sched[h] if abs(row["t_start_s"] - t_n) <= 1e-9]
         if began and held is None:
             return f"the plan has the {h} hand holding at t = {t_n:.3f} s but it does not hold (schedule mismatch)"
