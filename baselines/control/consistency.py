@@ -473,6 +473,12 @@ def write_outputs(result: ConsistencyResult, out: Path, plan_path: Path, command
     plan_step = float(np.max(np.linalg.norm(np.diff(result.a_plan_W, axis=0), axis=1)))
     rel_axis = max(AXES, key=lambda a: lin["relative_difference"][a])
     rel_axis_w = max(AXES, key=lambda a: ang["relative_difference"][a])
+    def rms_table(title, d):
+        return [f"| {title} | x | y | z |", "|---|---|---|---|",
+                row("planner (Eq. 6)", d["rms_planner"]), row("full (Eq. 5)", d["rms_full"]),
+                row("difference", d["rms_difference"]),
+                row("difference / planner", d["relative_difference"], "{:.1%}"), ""]
+
     lines = [
         "# Dynamic consistency of the planner (paper Sec. V.A.1, Fig. 4 a)",
         "",
@@ -492,20 +498,8 @@ def write_outputs(result: ConsistencyResult, out: Path, plan_path: Path, command
         "",
         "## RMS over the plan",
         "",
-        "| linear, m/s^2 | x | y | z |",
-        "|---|---|---|---|",
-        row("planner (Eq. 6)", lin["rms_planner"]),
-        row("full (Eq. 5)", lin["rms_full"]),
-        row("difference", lin["rms_difference"]),
-        row("difference / planner", lin["relative_difference"], "{:.1%}"),
-        "",
-        "| angular, rad/s^2 | x | y | z |",
-        "|---|---|---|---|",
-        row("planner (Eq. 6)", ang["rms_planner"]),
-        row("full (Eq. 5)", ang["rms_full"]),
-        row("difference", ang["rms_difference"]),
-        row("difference / planner", ang["relative_difference"], "{:.1%}"),
-        "",
+        *rms_table("linear, m/s^2", lin),
+        *rms_table("angular, rad/s^2", ang),
         "Linear difference by term (RMS, m/s^2):",
         "",
         "| term | x | y | z |",

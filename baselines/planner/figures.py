@@ -30,6 +30,25 @@ def _lines(ax, t, y, labels, ylabel):
     ax.grid(alpha=0.3)
 
 
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _stacked(t, panels, both, title: str, path: Path) -> Path:
+    """Two panels over time (y, labels, ylabel each), green bands where both hands hold."""
+    fig, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for ax, (y, labels, ylabel) in zip(axs, panels):
+        _lines(ax, t, y, labels, ylabel)
+        _bands(ax, t, both, "tab:green")
+        ax.legend(loc="best", fontsize=8)
+    axs[-1].set_xlabel("t [s]")
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
 def save_figures(plan, out_dir: str | Path, rate_hz: float = 200.0) -> list[Path]:
     """Write torso.png, hands.png, accelerations.png and top_view.png into out_dir; return the paths."""
     out_dir = Path(out_dir)
@@ -39,18 +58,9 @@ def save_figures(plan, out_dir: str | Path, rate_hz: float = 200.0) -> list[Path
     both = S["contact_left"] & S["contact_right"]
     paths = []
 
-    fig, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    _lines(axs[0], t, S["r"], [f"r_{a}" for a in _AXES], "CoM position [m]")
-    _lines(axs[1], t, S["rpy"], ["roll", "pitch", "yaw"], "attitude [rad]")
-    for ax in axs:
-        _bands(ax, t, both, "tab:green")
-        ax.legend(loc="best", fontsize=8)
-    axs[-1].set_xlabel("t [s]")
-    fig.suptitle(f"{plan.scenario.name}: torso (green: both hands hold)")
-    fig.tight_layout()
-    paths.append(out_dir / "torso.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(_stacked(t, [(S["r"], [f"r_{a}" for a in _AXES], "CoM position [m]"),
+                              (S["rpy"], ["roll", "pitch", "yaw"], "attitude [rad]")],
+                          both, f"{plan.scenario.name}: torso (green: both hands hold)", out_dir / "torso.png"))
 
     fig, axs = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
     for col, h in enumerate(HANDS):
@@ -61,24 +71,12 @@ def save_figures(plan, out_dir: str | Path, rate_hz: float = 200.0) -> list[Path
             axs[r, col].legend(loc="best", fontsize=8)
         axs[1, col].set_xlabel("t [s]")
     fig.suptitle(f"{plan.scenario.name}: hands (blue bands: grasping)")
-    fig.tight_layout()
-    paths.append(out_dir / "hands.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(_save(fig, out_dir / "hands.png"))
 
-    fig, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    _lines(axs[0], t, S["a"], [f"a_{a}" for a in _AXES], "CoM acceleration [m/s^2]")
     alpha = np.gradient(S["rpy_rate"], t, axis=0)
-    _lines(axs[1], t, alpha, ["roll", "pitch", "yaw"], "Euler acceleration [rad/s^2]")
-    for ax in axs:
-        _bands(ax, t, both, "tab:green")
-        ax.legend(loc="best", fontsize=8)
-    axs[-1].set_xlabel("t [s]")
-    fig.suptitle(f"{plan.scenario.name}: accelerations (Eq. 6)")
-    fig.tight_layout()
-    paths.append(out_dir / "accelerations.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(_stacked(t, [(S["a"], [f"a_{a}" for a in _AXES], "CoM acceleration [m/s^2]"),
+                              (alpha, ["roll", "pitch", "yaw"], "Euler acceleration [rad/s^2]")],
+                          both, f"{plan.scenario.name}: accelerations (Eq. 6)", out_dir / "accelerations.png"))
 
     fig, ax = plt.subplots(figsize=(8, 5))
     for i, rail in enumerate(plan.scenario.handrails):
@@ -96,8 +94,5 @@ def save_figures(plan, out_dir: str | Path, rate_hz: float = 200.0) -> list[Path
     ax.set_ylabel("y [m]")
     ax.legend(fontsize=8)
     ax.set_title(f"{plan.scenario.name}: top view, grasp points numbered")
-    fig.tight_layout()
-    paths.append(out_dir / "top_view.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(_save(fig, out_dir / "top_view.png"))
     return paths
