@@ -2,7 +2,8 @@
 
     python -m baselines.demos --env EvaHandrail-v0 --episodes 20 --out eva/handrail-expert-v0
 
-rolls :class:`baselines.expert.PlanExpert` out with randomized starts (:class:`baselines.perturb.StartKick`,
+rolls the env's expert out (:class:`baselines.expert.PlanExpert` on the crawls,
+:class:`baselines.reach.ReachExpert` on ``EvaReach-v0``) with randomized starts (:class:`baselines.perturb.StartKick`,
 a random torso twist per seed, recorded in the env spec so ``dataset.recover_environment()``
 recreates the same env) and saves observations, actions, rewards, terminations, truncations and
 a fixed-shape subset of the infos (``INFO_KEYS``). Datasets go to ``MINARI_DATASETS_PATH`` (or
@@ -23,8 +24,11 @@ from eva_gym.scenario import HANDS
 from .perturb import StartKick
 from .rollout import ENV_SCENARIO, expert_params, load_plan
 from .expert import PlanExpert
+from .reach import ReachExpert
 
-DEFAULT_IDS = {"EvaHandrail-v0": "eva/handrail-expert-v0", "EvaMultiHandrail-v0": "eva/multihandrail-expert-v0"}
+DEFAULT_IDS = {"EvaHandrail-v0": "eva/handrail-expert-v0", "EvaMultiHandrail-v0": "eva/multihandrail-expert-v0",
+               "EvaReach-v0": "eva/reach-expert-v0"}
+"""The envs with an expert, and their default dataset ids."""
 
 
 def _flat_info(info: dict) -> dict:
@@ -54,23 +58,33 @@ def _make_callback():
 
 def make_env(env_id: str, kick_v_mps: float = 0.01, kick_w_radps: float = 0.01, **kw) -> gym.Env:
     """The demo env: gym.make(env_id) with a StartKick (in env.spec, so Minari can recreate it)."""
-    if env_id not in ENV_SCENARIO:
-        raise ValueError(f"env: expected one of {sorted(ENV_SCENARIO)}, got {env_id!r}")
+    if env_id not in DEFAULT_IDS:
+        raise ValueError(f"env: expected one of {sorted(DEFAULT_IDS)}, got {env_id!r}")
     return StartKick(gym.make(env_id, **kw), v_mps=kick_v_mps, w_radps=kick_w_radps)
 
 
+def make_expert(env_id: str, env):
+    """The expert of ``env_id`` for ``env``: the planner's crawl, or the scripted reach."""
+    if env_id in ENV_SCENARIO:
+        sc = ENV_SCENARIO[env_id]
+        return PlanExpert(load_plan(sc), env, expert_params(sc))
+    return ReachExpert(env)
+
+
 def collect(env_id: str, episodes: int, dataset_id: str | None = None, seed: int = 0, **env_kw):
-    """Roll the expert out for ``episodes`` seeds (seed, seed+1, ...) and create the Minari dataset."""
+    """Roll the expert out for ``episodes`` seeds (seed, seed+1, ...) and create the Minari dataset.
+
+    Returns the dataset and, per episode, whether the expert succeeded (``info["is_success"]``,
+    or for a crawl a final torso error <= 3 cm)."""
     import minari
     from minari import DataCollector
 
     if not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes: expected an integer >= 1, got {episodes!r}")
-    dataset_id = dataset_id or DEFAULT_IDS[env_id]
+    dataset_id = dataset_id or DEFAULT_IDS.get(env_id)
     env = make_env(env_id, **env_kw)
     col = DataCollector(env, step_data_callback=_make_callback(), record_infos=True)
-    plan = load_plan(ENV_SCENARIO[env_id])
-    expert = PlanExpert(plan, env, expert_params(ENV_SCENARIO[env_id]))
+    expert = make_expert(env_id, env)
     succ = []
     for k in range(episodes):
         obs, info = col.reset(seed=seed + k)
@@ -79,12 +93,13 @@ def collect(env_id: str, episodes: int, dataset_id: str | None = None, seed: int
         while not done:
             obs, r, term, trunc, info = col.step(expert(obs, info))
             done = term or trunc
-        succ.append(info["is_success"] or float(env.unwrapped.position_error_m) <= 0.03)
+        succ.append(bool(info["is_success"]) or (env_id in ENV_SCENARIO and float(env.unwrapped.position_error_m) <= 0.03))
     if dataset_id in minari.list_local_datasets():
         minari.delete_dataset(dataset_id)
-    ds = col.create_dataset(dataset_id=dataset_id, algorithm_name="PlanExpert (baselines.expert)",
+    name = type(expert).__name__
+    ds = col.create_dataset(dataset_id=dataset_id, algorithm_name=f"{name} ({type(expert).__module__})",
                             author="eva-gym", code_permalink="baselines/demos.py",
-                            description=f"Planner expert on {env_id}: {episodes} episodes, seeds {seed}..{seed + episodes - 1}, "
+                            description=f"{name} on {env_id}: {episodes} episodes, seeds {seed}..{seed + episodes - 1}, "
                                         "StartKick start perturbation.")
     col.close()
     return ds, succ
@@ -99,7 +114,7 @@ def load_demos(dataset_id: str):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m baselines.demos", description=__doc__.splitlines()[0])
-    ap.add_argument("--env", default="EvaHandrail-v0", choices=sorted(ENV_SCENARIO))
+    ap.add_argument("--env", default="EvaHandrail-v0", choices=sorted(DEFAULT_IDS))
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--out", default=None, help="Minari dataset id (default per env, e.g. eva/handrail-expert-v0)")
     ap.add_argument("--seed", type=int, default=0)
@@ -109,7 +124,7 @@ def main(argv=None) -> int:
         os.environ["MINARI_DATASETS_PATH"] = a.root
     ds, succ = collect(a.env, a.episodes, a.out, a.seed)
     print(f"{ds.spec.dataset_id}: {ds.total_episodes} episodes, {ds.total_steps} steps, "
-          f"expert final error <= 3 cm in {sum(succ)}/{len(succ)}")
+          f"expert succeeded in {sum(succ)}/{len(succ)}")
     return 0
 
 

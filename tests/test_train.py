@@ -68,47 +68,22 @@ def test_cli_refuses_bad_input(tmp_path):
 
 
 # ----------------------------------------------------------------------------- demonstrations
-def scripted_reach(env):
-    """Hand-coded expert for EvaReach: target the free hand's nearest rail point, close the hand."""
-    u = env.unwrapped
-    s = u.observation_structure
-    p_bar, eps = u.robot.p_bar_B, u.robot.workspace_half_extent_m
-
-    def act(obs):
-        a = np.zeros(8, dtype=np.float32)
-        rail = obs[s["nearest_rail_point_B"]].reshape(2, 3)
-        for k, hand in enumerate(("left", "right")):
-            a[4 * k : 4 * k + 3] = np.clip((rail[k] - p_bar[hand]) / eps, -1, 1)
-            a[4 * k + 3] = 1.0
-        return a
-    return act
-
-
 @pytest.fixture(scope="module")
 def reach_demos(tmp_path_factory):
     import os
 
     import minari
-    from minari import DataCollector
+
+    from baselines.demos import collect
 
     path = tmp_path_factory.mktemp("minari")
     old = os.environ.get("MINARI_DATASETS_PATH")
     os.environ["MINARI_DATASETS_PATH"] = str(path)
-    env = DataCollector(gym.make("EvaReach-v0"), record_infos=False)
-    act = scripted_reach(env)
-    successes = 0
-    for seed in range(20):
-        obs, _ = env.reset(seed=seed)
-        while True:
-            obs, r, term, trunc, info = env.step(act(obs))
-            if term or trunc:
-                successes += info["is_success"]
-                break
-    env.create_dataset(dataset_id="eva/reach-scripted-v0", algorithm_name="scripted_reach", author="eva-gym tests",
-                       description="EvaReach-v0 rolled out by a hand-coded reach-and-close policy (tests)")
-    assert successes == 20  # the expert is an expert
-    yield "eva/reach-scripted-v0"
-    minari.delete_dataset("eva/reach-scripted-v0")
+    ds, succ = collect("EvaReach-v0", 20, "eva/reach-expert-test-v0", seed=0)
+    assert succ == [True] * 20 and ds.total_episodes == 20  # the expert is an expert
+    assert ds.storage.metadata["algorithm_name"].startswith("ReachExpert")
+    yield "eva/reach-expert-test-v0"
+    minari.delete_dataset("eva/reach-expert-test-v0")
     if old is None:
         os.environ.pop("MINARI_DATASETS_PATH")
     else:
