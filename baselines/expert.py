@@ -9,6 +9,8 @@ then a grasp command). Two modes per hand, decided by the plan's grasp schedule:
   servo pushes the torso instead of the hand). ``o_des = r(t) - R_des c`` converts the plan's
   system CoM ``r`` to the torso origin (``RobotInfo.com_offset_B`` = c). A PI term on the hand's
   torso-frame error absorbs the servo's compliance.
+  Two optional stance terms: *unloading* the hand due to release (``unload_s``) and a
+  *grip-load governor* on the measured hand force (``grip_governor_fraction``).
 - *swing* (the hand is free): target ``R^T (p_i(t) - o)`` with the actual torso pose, the grasp
   command closes once the plan's next grasp is due and the site is within ``close_radius_m`` of
   the planned point, so that the latch (3 cm, 0.1 m/s) catches it there; it opens when the plan's
@@ -69,6 +71,18 @@ class ExpertParams:
     parallel to the torso z, so held hands fix the torso's roll and pitch); "full": the plan's rpy."""
     height_margin_m: float = 0.04
     """Keep the torso origin reference this far above RobotInfo.safety_distance_m over the surface, m."""
+    grip_governor_fraction: float = 0.0
+    """Grip-load governor: when a held hand's measured force (``info["wrench_W"]``, from the last
+    env step) exceeds this fraction of ``RobotInfo.grip_force_limit_N``, its stance correction
+    (target minus the hand's position) is scaled by k = (fraction * limit / |f|)^2 and its
+    integrator multiplied by k, that step. The latch lets go after the load stays over the limit
+    for ``grip_slip_time_s`` (one env step), so the governor has one step to act. 0: off."""
+    unload_s: float = 0.0
+    """Unloading before a planned release with the other hand holding: over the last ``unload_s``
+    of the grasp the releasing hand's stance correction is scaled by k = (time to release) /
+    ``unload_s`` (1 -> 0) and its integrator multiplied by k each step, so that the other hand
+    carries the load when it lets go (the released load otherwise kicks the torso, whose yaw
+    one held hand cannot take back). 0: off, s."""
 
 
 def _min_jerk(s):
@@ -219,6 +233,10 @@ class PlanExpert:
         sites = d.site_xpos[list(env.grasp_site_ids)]
         q_near_W, dist_near = env.nearest_points_W(sites)
         cap = env.robot.capture_distance_m
+        f_gov, f_hand = None, (0.0, 0.0)
+        if p.grip_governor_fraction > 0 and info and "wrench_W" in info:
+            f_gov = p.grip_governor_fraction * env.robot.grip_force_limit_N
+            f_hand = [float(np.linalg.norm(info["wrench_W"][h][:3])) for h in HANDS]
         target = self.p_bar.copy()
         cmd = np.zeros(2)
         for i, hand in enumerate(HANDS):
@@ -236,6 +254,14 @@ class PlanExpert:
                 self._integ[i] = np.clip(self._integ[i] + p.stance_ki_per_s * self.dt * e,
                                          -p.stance_integral_max_m, p.stance_integral_max_m)
                 target[i] = d_des + p.stance_kp * e + self._integ[i]
+                if f_gov is not None and f_hand[i] > f_gov:
+                    k = (f_gov / f_hand[i]) ** 2
+                    self._integ[i] *= k
+                    target[i] = h_B[i] + k * (target[i] - h_B[i])
+                if p.unload_s > 0 and cur is not None and latched[1 - i] and cur["t_end_s"] < self.T - 1e-9:
+                    k = float(np.clip((cur["t_end_s"] - ta) / p.unload_s, 0.0, 1.0))
+                    target[i] = h_B[i] + k * (target[i] - h_B[i])
+                    self._integ[i] *= k
                 other = 1 - i
                 # an early latch (within close_lead_s of the planned start) is the next grasp, not a release
                 early = nxt is not None and ta >= nxt["t_start_s"] - p.close_lead_s - 2 * self.dt

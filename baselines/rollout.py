@@ -26,9 +26,11 @@ YAW_TOL_RAD = 0.05
 GRASP_POINT_TOL_M = 0.02
 """Issue 6's success criteria: final torso error, yaw error, every latch near its planned point."""
 
-EXPERT_TUNING = {"along_rail": {"replan_threshold_m": 0.03, "stance_kp": 0.5},
-                 "multi_rail": {"replan_threshold_m": 0.05, "stance_kp": 0.2}}
-"""Per task expert settings (chosen on seed 0 of the unperturbed task; see results/expert/README.md)."""
+EXPERT_TUNING = {"along_rail": {"replan_threshold_m": 0.03, "stance_kp": 0.5, "unload_s": 0.45},
+                 "multi_rail": {"replan_threshold_m": 0.05, "stance_kp": 0.2, "grip_governor_fraction": 0.9}}
+"""Per task expert settings: gain and threshold chosen on seeds 0..9, unloading and governor on
+seeds 0..19 (with StartKick); the benchmark's seeds 1000.. were not used. Success is sensitive to
+them (results/expert/README.md)."""
 
 
 def expert_params(scenario_name: str, **overrides) -> ExpertParams:

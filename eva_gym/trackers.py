@@ -101,7 +101,8 @@ class JointServoTracker:
     change is what the free rotation gives; held, it became a yaw error at the next latch, taken
     out by two welded hands (slips on multi_rail; on along_rail 19 of 20 seeds ended 3.6 to
     3.9 cm from the goal, the last one missed a grasp). Over the expert benchmark's seeds (1000..1019) its success
-    went from 0.85 / 1.00 (along_rail / multi_rail) to 0.00 / 0.65 with the hold, and to 0.90 /
+    went from 0.85 / 1.00 (along_rail / multi_rail; the expert of that time, before its unloading
+    and grip governor) to 0.00 / 0.65 with the hold, and to 0.90 /
     0.95 with the expert re-tuned for it on seeds 0..9: no net gain for a change of the default
     env's dynamics.
 

@@ -95,9 +95,9 @@ def test_replan_blends_back_into_plan(plans):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("env_id,floor", [("EvaHandrail-v0", 0.6), ("EvaMultiHandrail-v0", 0.9)])
+@pytest.mark.parametrize("env_id,floor", [("EvaHandrail-v0", 0.95), ("EvaMultiHandrail-v0", 0.95)])
 def test_success_rate_20_seeds(env_id, floor):
-    """Held-out seeds (benchmarks/expert.py): issue 6 asks >= 95 %; the floors are what is reached now."""
+    """Held-out seeds (benchmarks/expert.py): issue 6 asks >= 95 %."""
     from benchmarks.expert import SEED0
     ok = [rollout(env_id, s, wrappers=(StartKick,)).metrics["success"] for s in range(SEED0, SEED0 + 20)]
     assert np.mean(ok) >= floor
@@ -167,3 +167,55 @@ def test_planner_replan_from_the_executed_state():
     assert np.linalg.norm(u.data.xpos[u.torso_body_id] - ex.reference(u.data.time)[0]) < 0.03
     ex.reset()
     assert ex.plan is res.plan and rp.current is res
+
+
+def _stance_pair(plans, t_s, **change):
+    """The expert's action at the same state (along_rail, seed 0, t_s) with and without ``change``:
+    both targets (torso frame, m), the hands' positions there and the expert."""
+    import gymnasium as gym
+    env = gym.make("EvaHandrail-v0")
+    u = env.unwrapped
+    ex = PlanExpert(plans["along_rail"], env, ExpertParams())
+    obs, info = env.reset(seed=0)
+    ex.reset()
+    while u.data.time < t_s - 1e-9:
+        obs, _, _, _, info = env.step(ex(obs, info))
+    info = change.pop("info", info)
+    out = []
+    for p in (ExpertParams(), ExpertParams(**change)):
+        integ = ex._integ.copy()
+        ex.p = p
+        a = ex(obs, info)
+        ex._integ = integ
+        out.append(np.stack([a[0:3], a[4:7]]) * ex.eps + ex.p_bar)
+    h_B = np.asarray(obs[u.observation_structure["hand_positions_B"]], float).reshape(2, 3)
+    assert np.all(obs[u.observation_structure["latched"]] == 1.0)  # double support at t_s
+    env.close()
+    # the action clips targets to the Eq. 13 box: compare the axes inside it in both
+    inside = np.all([np.abs(o - ex.p_bar) < ex.eps - 1e-6 for o in out], axis=0)
+    return out[0], out[1], h_B, ex, inside
+
+
+def test_unloading_fades_the_releasing_hands_stance_correction(plans):
+    # left grasp 1 (from ~0.6 s) ends at ~2.08 s with the right hand holding: 0.26 s before it,
+    # the left correction is scaled by (time to release) / unload_s; the right one is untouched
+    t_s = 1.8
+    base, unl, h_B, ex, inside = _stance_pair(plans, t_s, unload_s=0.5)
+    row = next(r for r in ex.schedule["left"] if r["t_start_s"] <= t_s + ex.p.lookahead_s < r["t_end_s"])
+    k = (row["t_end_s"] - (t_s + ex.p.lookahead_s)) / 0.5
+    assert 0.2 < k < 0.9
+    m = inside[0]
+    assert m.sum() >= 2 and np.linalg.norm((base[0] - h_B[0])[m]) > 1e-3  # a correction to fade
+    assert np.allclose((unl[0] - h_B[0])[m], k * (base[0] - h_B[0])[m], atol=1e-6)
+    assert np.allclose(unl[1], base[1], atol=1e-6)
+
+
+def test_grip_governor_scales_an_overloaded_hands_correction(plans):
+    f = 400.0  # N on the right hand, over 0.9 x 300 N
+    info = {"wrench_W": {"left": np.zeros(6), "right": np.array([0.0, f, 0.0, 0.0, 0.0, 0.0])}}
+    base, gov, h_B, _, inside = _stance_pair(plans, 1.5, grip_governor_fraction=0.9, info=info)
+    k = (0.9 * 300.0 / f) ** 2
+    m = inside[1]
+    assert m.sum() >= 2 and np.linalg.norm((base[1] - h_B[1])[m]) > 1e-3
+    assert np.allclose((gov[1] - h_B[1])[m], k * (base[1] - h_B[1])[m], atol=1e-6)
+    assert np.allclose(gov[0], base[0], atol=1e-6)  # the left hand carries nothing: unchanged
