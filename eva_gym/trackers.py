@@ -136,13 +136,19 @@ class JointServoTracker:
         self.hold_yaw_double_support = bool(hold_yaw_double_support)
         self._model_id: int | None = None
 
+    def servo_gains(self, robot: RobotInfo) -> tuple[np.ndarray, np.ndarray]:
+        """Per joint (14,), left arm then right: ``kp`` (N m/rad) and ``kd`` (N m s/rad) of the servos."""
+        kp = np.concatenate([robot.torque_limit_Nm[h] for h in HANDS]) / self.saturation_rad
+        return kp, self.damping_s * kp
+
     def configure_model(self, model: mujoco.MjModel, robot: RobotInfo) -> None:
         """Turn the arm motors of ``model`` (a private copy) into joint PD servos, once."""
         if self._model_id == id(model):
             return
-        for hand in HANDS:
+        kp_all, _ = self.servo_gains(robot)
+        for i, hand in enumerate(HANDS):
             for k, a in enumerate(robot.actuator_ids[hand]):
-                kp = robot.torque_limit_Nm[hand][k] / self.saturation_rad
+                kp = kp_all[7 * i + k]
                 model.actuator_gaintype[a] = mujoco.mjtGain.mjGAIN_FIXED
                 model.actuator_gainprm[a, :] = 0.0
                 model.actuator_gainprm[a, 0] = kp
@@ -158,6 +164,12 @@ class JointServoTracker:
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, robot: RobotInfo) -> None:
         self.configure_model(model, robot)
+        self.prepare(model, data, robot)
+
+    def prepare(self, model: mujoco.MjModel, data: mujoco.MjData, robot: RobotInfo) -> None:
+        """The IK's state for ``model`` without touching its actuators: for a torque tracker that
+        computes the same servo law itself (``kp (q_ref - q) - kd qdot``, :meth:`servo_gains`)
+        from this tracker's joint references."""
         self._torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
         self._site = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, grasp_site(h)) for h in HANDS]
         self._qadr = np.concatenate([robot.qpos_adr[h] for h in HANDS])

@@ -233,3 +233,44 @@ def test_paper_hand_tracker_plugs_into_the_env_protocol():
     assert d.qpos[0] - x0 > 0.02  # pulling the held hands back moves the torso forward
     with pytest.raises(ValueError, match="p_target_B"):
         tr(m, d, np.zeros(3), np.zeros(2, bool))
+
+
+def test_paper_hand_tracker_servo_stance_is_the_envs_servo():
+    """latched_law="servo": a held arm gets the env's servo torque kp (q_ref - q) - kd qdot with
+    the default tracker's joint references; a free arm gets the paper's law, with the target's
+    change per env step as its reference velocity when velocity_feedforward."""
+    from baselines.control.controllers import PaperHandTracker
+    from eva_gym.trackers import JointServoTracker
+
+    sc = build_scene("along_rail")
+    m, d = new_model(sc), sc.make_data()
+    rng = np.random.default_rng(3)
+    d.qpos[7:] += rng.uniform(-0.05, 0.05, m.nq - 7)
+    d.qvel[:] = rng.uniform(-0.1, 0.1, m.nv)
+    mujoco.mj_forward(m, d)
+    tr = PaperHandTracker(latched_law="servo", velocity_feedforward=True)
+    tr.reset(m, d, sc.robot)
+    servo = JointServoTracker()
+    servo.prepare(m, d, sc.robot)
+    kp, kd = servo.servo_gains(sc.robot)
+    qadr = np.concatenate([sc.robot.qpos_adr[h] for h in HANDS])
+    dadr = np.concatenate([sc.robot.dof_adr[h] for h in HANDS])
+    R = d.xmat[1].reshape(3, 3)
+    p_B = np.array([R.T @ (d.site_xpos[m.site(grasp_site(h)).id] - d.xpos[1]) for h in HANDS])
+    target = p_B + np.array([[0.02, 0.0, -0.01], [-0.03, 0.01, 0.0]])
+    both = np.array([True, True])
+    want = kp * (servo(m, d, target, both) - d.qpos[qadr]) - kd * d.qvel[dadr]
+    assert np.allclose(tr(m, d, target, both), want, atol=1e-9)
+    # right hand free: the left keeps the servo torque, the right gets the paper's law (eq37) with
+    # the target's velocity: 2 cm in the 20 ms since the last target (the env step)
+    left_only = np.array([True, False])
+    d.time += 0.02
+    t2 = target + np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.02]])
+    u = tr(m, d, t2, left_only)
+    want_l = kp * (servo(m, d, t2, left_only) - d.qpos[qadr]) - kd * d.qvel[dadr]
+    assert np.allclose(u[:7], want_l[:7], atol=1e-9)
+    ref = HandReference(t2[1], np.array([0.0, 0.0, 1.0]), frame="torso")
+    paper = tr._free(d.qpos, d.qvel, {"right": ref})
+    assert np.allclose(u[7:], paper[sc.robot.actuator_ids["right"]], atol=1e-9)
+    with pytest.raises(ValueError, match="latched_law"):
+        PaperHandTracker(latched_law="pd")

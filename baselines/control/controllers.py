@@ -274,30 +274,55 @@ class PaperHandTracker:
     Called before every physics step (``per_physics_step = True``) with the two grasp-site
     targets in the torso frame, ``p_target_B`` (2, 3) rows left, right, m; returns the 14 arm
     torques (left then right, N m). Free hands follow their target with ``params.law`` through
-    the free-floating model (Sec. IV). A latched hand is outside that model (the rail's wrench
-    is not in Eq. 21); it is driven with ``latched_law`` on the same torso-frame task, which
-    then pulls the torso. With both hands latched and the targets moved 5 cm, ``eq37`` reached
-    them within 1 mm in 2 s, ``eq41`` / ``eq42`` stayed 20 / 49 mm away (along_rail, measured),
-    hence the default.
+    the free-floating model (Sec. IV), as the paper uses its controllers: on the free-hand phases.
+    A latched hand is outside that model (the rail's wrench is not in Eq. 21); it is driven with
+    ``latched_law``:
+
+    - one of LAWS, on the same torso-frame task, which then pulls the torso. With both hands
+      latched and the targets moved 5 cm, ``eq37`` reached them within 1 mm in 2 s, ``eq41`` /
+      ``eq42`` stayed 20 / 49 mm away (along_rail, measured), hence the default;
+    - ``"servo"``: the env's default stance, the joint servo of
+      :class:`eva_gym.trackers.JointServoTracker` (its IK step once per new target, its gains),
+      its torque ``kp (q_ref - q) - kd qdot`` computed here at every physics step.
+
+    ``velocity_feedforward``: the targets change once per env step; the laws' reference velocity
+    is then their last change over the time it took (the targets of a moving reference, as the
+    expert's are), else zero (a set point).
     """
 
     per_physics_step = True
 
-    def __init__(self, params: ControllerParams | None = None, latched_law: str = "eq37") -> None:
+    def __init__(self, params: ControllerParams | None = None, latched_law: str = "eq37",
+                 velocity_feedforward: bool = False) -> None:
         self.params = ControllerParams() if params is None else params
-        if latched_law not in LAWS:
-            raise ValueError(f"latched_law: expected one of {LAWS}, got {latched_law!r}")
+        if latched_law not in LAWS + ("servo",):
+            raise ValueError(f"latched_law: expected one of {LAWS + ('servo',)}, got {latched_law!r}")
         self.latched_law = latched_law
+        self.velocity_feedforward = bool(velocity_feedforward)
         self._free: TrackingController | None = None
         self._held: TrackingController | None = None
+        self._servo = None
 
     def reset(self, model, data, robot: RobotInfo) -> None:
         """Build the controllers for this robot (cheap after the first reset)."""
         if self._free is None or self._free.robot is not robot:
             self._free = TrackingController(self.params, robot)
-            held = replace(self.params, law=self.latched_law)
-            self._held = TrackingController(held, robot, self._free.dyn)
+            if self.latched_law != "servo":
+                held = replace(self.params, law=self.latched_law)
+                self._held = TrackingController(held, robot, self._free.dyn)
             self._ids = np.concatenate([robot.actuator_ids[h] for h in HANDS])
+        if self.latched_law == "servo":
+            from eva_gym.trackers import JointServoTracker
+
+            self._servo = self._servo or JointServoTracker()
+            self._servo.prepare(model, data, robot)
+            self._kp, self._kd = self._servo.servo_gains(robot)
+            self._qadr = np.concatenate([robot.qpos_adr[h] for h in HANDS])
+            self._dadr = np.concatenate([robot.dof_adr[h] for h in HANDS])
+        self._p_last = None  # the last target, when it came (physics time) and its velocity
+        self._t_last = 0.0
+        self._v_ff = np.zeros((len(HANDS), 3))
+        self._q_ref = None
 
     def __call__(self, model, data, p_target_B, latched) -> np.ndarray:
         """14 arm torques, N m, for torso-frame targets (2, 3) and latched flags (2,)."""
@@ -306,15 +331,32 @@ class PaperHandTracker:
         p_target_B = np.asarray(p_target_B, dtype=float)
         if p_target_B.shape != (len(HANDS), 3):
             raise ValueError(f"p_target_B: expected shape ({len(HANDS)}, 3), got {p_target_B.shape}")
-        refs = {h: HandReference(p_target_B[i], frame="torso") for i, h in enumerate(HANDS)}
         latched = np.asarray(latched, dtype=bool)
+        t = float(data.time)
+        new = self._p_last is None or not np.array_equal(p_target_B, self._p_last)
+        if new:
+            if self.velocity_feedforward and self._p_last is not None and t > self._t_last:
+                self._v_ff = (p_target_B - self._p_last) / (t - self._t_last)
+            self._p_last, self._t_last = p_target_B.copy(), t
+            self._q_ref = None
+        v = self._v_ff if self.velocity_feedforward else np.zeros_like(p_target_B)
+        refs = {h: HandReference(p_target_B[i], v[i], frame="torso") for i, h in enumerate(HANDS)}
         if not latched.any() or self.latched_law == self.params.law:
             u = self._free(data.qpos, data.qvel, refs)
         else:
             free = {h: refs[h] for i, h in enumerate(HANDS) if not latched[i]}
             held = {h: refs[h] for i, h in enumerate(HANDS) if latched[i]}
+            if self.latched_law == "servo":
+                u = self._free(data.qpos, data.qvel, free) if free else np.zeros(self._free.nu)
+                if self._q_ref is None:  # the IK step once per new target, as the env's servo tracker
+                    self._q_ref = self._servo(model, data, p_target_B, latched)
+                tau = self._kp * (self._q_ref - data.qpos[self._qadr]) - self._kd * data.qvel[self._dadr]
+                for i, h in enumerate(HANDS):
+                    if latched[i]:
+                        ids = self._free.robot.actuator_ids[h]
+                        u[ids] = tau[7 * i: 7 * i + 7]
             # Single-arm laws act per arm, so each arm may use its own law; combined: the held law.
-            if self.params.variant == "single":
+            elif self.params.variant == "single":
                 u = self._free(data.qpos, data.qvel, free) if free else np.zeros(self._free.nu)
                 u_h = self._held(data.qpos, data.qvel, held)
                 for i, h in enumerate(HANDS):
