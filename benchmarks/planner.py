@@ -14,13 +14,14 @@ multi_rail (from the plan's own state at T/2, and from every node of a perturbed
 each of along_rail and multi_rail
 (`planner_robustness_rate`): goal moved by up to 0.2 m along the rails and 0.02 m across, goal
 yaw drawn in [-0.3, 0.3] rad, every rail end moved by up to 0.05 m along and (unless a hand
-starts on it) 0.01 m across. Slow: a failing variant can take minutes (max_candidates NLPs).
+starts on it) 0.01 m across; the rate is over the variants not proven infeasible
+(:func:`robustness`). Slow: a failing variant can take minutes (max_candidates NLPs).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from baselines.planner.solve import plan_scenario, replan
+from baselines.planner.solve import goal_unreachable, plan_scenario, replan
 from eva_gym.scenario import load_scenario
 
 ROBUSTNESS_VARIANTS = 50
@@ -72,14 +73,21 @@ def _start_rail_y(sc) -> set:
 
 
 def robustness(base_name: str, n: int = ROBUSTNESS_VARIANTS) -> tuple[float, list]:
-    """(success rate, per-variant rows) over :func:`robustness_variants`."""
+    """(success rate over the feasible variants, per-variant rows) over :func:`robustness_variants`.
+
+    The issue asks for the rate on *feasible* variants; the generator does not ensure that, so a
+    variant is set apart (row ``infeasible``: the proof) when
+    :func:`baselines.planner.solve.goal_unreachable` proves it infeasible: a hand whose Eq. 13
+    box at the goal pose meets no rail cannot hold its last grasp at T. The planner refuses those
+    itself, at once. Every other variant counts, solved or not."""
     rows = []
     for sc in robustness_variants(base_name, n):
         res = plan_scenario(sc)
         rows.append({"name": sc.name, "success": res.success, "iterations": res.iterations,
                      "solve_time_s": res.solve_time_s, "solve_cpu_s": res.solve_cpu_s,
-                     "reason": res.reason[:300]})
-    return float(np.mean([r["success"] for r in rows])), rows
+                     "reason": res.reason[:300], "infeasible": goal_unreachable(sc)})
+    feasible = [r["success"] for r in rows if not r["infeasible"]]
+    return float(np.mean(feasible)) if feasible else float("nan"), rows
 
 
 def replan_mid(res, frac: float = 0.5) -> dict:
@@ -143,7 +151,9 @@ def run(quick: bool) -> dict:
             if not quick:
                 out["planner_replan_perturbed_success_rate"][name] = replan_perturbed(runs[-1])[0]
     if not quick:
-        out["planner_robustness_rate"] = {b: robustness(b)[0] for b in ("along_rail", "multi_rail")}
+        rob = {b: robustness(b) for b in ("along_rail", "multi_rail")}
+        out["planner_robustness_rate"] = {b: v[0] for b, v in rob.items()}
+        out["planner_robustness_infeasible"] = {b: [r["name"] for r in v[1] if r["infeasible"]] for b, v in rob.items()}
     return out
 
 

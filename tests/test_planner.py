@@ -173,8 +173,34 @@ def test_goal_5m_away_fails_with_reason():
     sc = load_scenario("along_rail").replace(goal={"position": [5.0, 0.0], "rpy": [0, 0, 0]})
     t0 = time.process_time()
     res = plan_scenario(sc)
-    assert not res.success and "no reachable grasp sequence" in res.reason
+    assert not res.success and "at the goal pose no graspable meets the Eq. 13 box of the left and right hand" in res.reason
+    assert not res.attempts  # refused before any NLP
     assert time.process_time() - t0 < 5.0
+
+
+def test_goal_box_check_is_exact_on_a_rail():
+    # The box test is exact: a rail through the goal box meets it; moved out across by 1 mm
+    # beyond the box's half extent (y) it does not, nor does a segment that stops 1 mm short.
+    from baselines.planner.solve import goal_graspables, goal_unreachable, meets_box
+    from eva_gym.robot import robot_info, rpy_to_matrix
+    rb = robot_info()
+    sc = load_scenario("along_rail")
+    o = rb.torso_position_W(sc.goal, sc.surface)
+    R = rpy_to_matrix(sc.goal.rpy)
+    eps, pb = rb.workspace_half_extent_m, rb.p_bar_B["left"]
+    centre = o + R @ pb
+    along = R @ np.array([1.0, 0.0, 0.0])
+    side = R @ np.array([0.0, 1.0, 0.0])
+    def rail(a, b):
+        return C.Graspable(0, np.asarray(a, float), np.asarray(b, float))
+    assert meets_box(rail(centre - along, centre + along), sc, o, R, pb, eps)
+    off = centre + (eps[1] - 1e-3) * side
+    assert meets_box(rail(off - along, off + along), sc, o, R, pb, eps)
+    off = centre + (eps[1] + 1e-3) * side
+    assert not meets_box(rail(off - along, off + along), sc, o, R, pb, eps)
+    short = centre - (eps[0] + 1e-3) * along
+    assert not meets_box(rail(short - along, short), sc, o, R, pb, eps)
+    assert goal_graspables(sc, rb) == {"left": [0], "right": [1]} and goal_unreachable(sc, rb) == ""
 
 
 def test_duration_too_short_fails_with_reason():

@@ -49,12 +49,12 @@ def test_surface_with_n_grasps(n):
 
 @pytest.mark.parametrize("base", [
     "along_rail",
-    pytest.param("multi_rail", marks=pytest.mark.xfail(strict=False, reason="measured 47/50 = 0.94: three "
-                                                       "variants with goal yaw ~+0.26 rad fail (results/planner/README.md)"))])
+    "multi_rail"])
 def test_robustness_sweep(base):
     # Issue 4: >= 95 % of 50 randomized feasible variants solved (benchmarks.planner has the sweep).
     from benchmarks.planner import robustness
 
     rate, rows = robustness(base)
+    assert sum(not r["infeasible"] for r in rows) >= 45  # the proof sets few apart
     assert rate >= ROBUSTNESS_TARGET, f"{base}: {rate:.2f}; failures: " + "; ".join(
         f"{r['name']}: {r['reason'][:80]}" for r in rows if not r["success"])

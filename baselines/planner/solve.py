@@ -5,8 +5,9 @@ Rail choice. The NLP moves each grasp continuously along its graspable (arc leng
 discrete. The search seeds a timeline (equal intervals, min-jerk torso from start to goal), puts
 each grasp at the nominal hand position p = o(t) + R(t) p_bar at the middle of its grasp phase,
 and lists for every grasp the graspables within reach of that point (distance <= 1.5 |epsilon|).
-The last grasp must also reach the goal's box (distance <= |epsilon|: a necessary condition,
-because the box lies inside that sphere). Sequences are ranked by the summed squared distance of
+The last grasp must also meet the hand's Eq. 13 box at the goal pose (its rail segment, or the
+surface's grasp plane, crosses the box: exact, and a necessary condition, since every hand holds
+its last grasp at T; a hand with no such graspable ends the task at once, infeasible). Sequences are ranked by the summed squared distance of
 the nominal points to their graspables, per hand and for both swing orders when first_hand is
 'auto'; the best max_candidates are solved in rank order (stop at the first success, or keep the
 cheapest by Eq. 9). A task with no candidate, or whose minimum phase durations exceed T, fails at
@@ -77,6 +78,52 @@ def _distance(g: C.Graspable, p: np.ndarray, sc: Scenario) -> float:
     return abs(float(p[2] - C.surface_point(sc, p[:2])[2]))
 
 
+def meets_box(g: C.Graspable, sc: Scenario, o_W: np.ndarray, R: np.ndarray, p_bar_B: np.ndarray,
+              eps: np.ndarray) -> bool:
+    """Whether some point of graspable ``g`` (its whole axis segment, or the surface's grasp plane)
+    lies in the Eq. 13 box |R^T (p - o) - p_bar| <= eps of a torso at (o, R)."""
+    if g.is_rail:
+        # R^T (a + s u - o) - p_bar = r0 + s d, s in [0, L]: the box is an interval in s per axis
+        r0 = R.T @ (g.a_W - o_W) - p_bar_B
+        d = R.T @ (g.b_W - g.a_W)  # s in [0, 1] along the segment
+        lo, hi = 0.0, 1.0
+        for k in range(3):
+            if abs(d[k]) < 1e-12:
+                if abs(r0[k]) > eps[k]:
+                    return False
+                continue
+            a, b = sorted(((-eps[k] - r0[k]) / d[k], (eps[k] - r0[k]) / d[k]))
+            lo, hi = max(lo, a), min(hi, b)
+        return lo <= hi
+    # the grasp plane crosses the box: its corners lie on both sides (or on it)
+    n = sc.surface.normal_at()
+    base = C.surface_point(sc, np.zeros(2))
+    corners = np.array([o_W + R @ (p_bar_B + eps * np.array(sg)) for sg in itertools.product((-1, 1), repeat=3)])
+    side = (corners - base) @ n
+    return bool(side.min() <= 0.0 <= side.max())
+
+
+def goal_graspables(sc: Scenario, robot: RobotInfo, sites: dict | None = None) -> dict[str, list[int]]:
+    """Per hand, the graspables that meet its Eq. 13 box at the goal pose. Every hand holds its
+    last grasp at T (Table 1's box holds there too), so a hand with none makes the task
+    infeasible for any N and T: a proof, not a heuristic."""
+    sites = sites or {g.gid: g for g in C.graspables(sc)}
+    og = robot.torso_position_W(sc.goal, sc.surface)
+    Rg = rpy_to_matrix(sc.goal.rpy)
+    eps = np.asarray(robot.workspace_half_extent_m, float)
+    return {h: [gid for gid, g in sites.items() if meets_box(g, sc, og, Rg, robot.p_bar_B[h], eps)] for h in HANDS}
+
+
+def goal_unreachable(sc: Scenario, robot: RobotInfo | None = None) -> str:
+    """Why the goal cannot be held (a hand whose box at the goal pose meets no graspable), or ''."""
+    robot = robot or robot_info()
+    bad = [h for h, gids in goal_graspables(sc, robot).items() if not gids]
+    if not bad:
+        return ""
+    return (f"at the goal pose no graspable meets the Eq. 13 box of the {' and '.join(bad)} hand "
+            f"(half extent {np.round(robot.workspace_half_extent_m, 3).tolist()} m), which holds its last grasp at T")
+
+
 def start_graspables(sc: Scenario, robot: RobotInfo, sites: dict) -> tuple[dict, str]:
     """Graspable id each hand starts on, or ({}, reason)."""
     bnd = Boundary.of(sc, robot)
@@ -101,7 +148,9 @@ def candidates(sc: Scenario, robot: RobotInfo, prm: PlannerParameters) -> tuple[
     T, N = sc.duration, sc.grasps_per_hand
     eps = robot.workspace_half_extent_m
     reach = 1.5 * float(np.linalg.norm(eps))
-    goal_reach = float(np.linalg.norm(eps))
+    goal_ok = goal_graspables(sc, robot, sites)
+    if not all(goal_ok.values()):
+        return [], goal_unreachable(sc, robot)
     og = robot.torso_position_W(sc.goal, sc.surface)
     Rg = rpy_to_matrix(sc.goal.rpy)
     if N == 1:
@@ -131,8 +180,7 @@ def candidates(sc: Scenario, robot: RobotInfo, prm: PlannerParameters) -> tuple[
                 pts.append(p)
                 lst = [(g.gid, _distance(g, p, sc)) for g in sites.values() if _distance(g, p, sc) <= reach]
                 if j == N - 1:
-                    p_goal = og + Rg @ robot.p_bar_B[h]
-                    lst = [(gid, d) for gid, d in lst if _distance(sites[gid], p_goal, sc) <= goal_reach]
+                    lst = [(gid, d) for gid, d in lst if gid in goal_ok[h]]
                 if not lst:
                     reasons.append(f"{h} hand, grasp {j} (first swing: {first}): no graspable within reach of "
                                    f"{np.round(p, 3).tolist()} m" + (" that also reaches the goal box" if j == N - 1 else ""))
