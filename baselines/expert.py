@@ -263,8 +263,10 @@ class PlanExpert:
                     target[i] = h_B[i] + k * (target[i] - h_B[i])
                     self._integ[i] *= k
                 other = 1 - i
-                # an early latch (within close_lead_s of the planned start) is the next grasp, not a release
-                early = nxt is not None and ta >= nxt["t_start_s"] - p.close_lead_s - 2 * self.dt
+                # an early latch (within close_lead_s of the planned start, at that grasp's point) is
+                # the next grasp, not a release; a hold still on the previous point is released
+                early = (nxt is not None and ta >= nxt["t_start_s"] - p.close_lead_s - 2 * self.dt
+                         and np.linalg.norm(p_hold - np.asarray(nxt["point_W"], float)) <= 2 * p.close_radius_m)
                 release = cur is None and not early and bool(latched[other])
                 cmd[i] = -1.0 if release else 1.0
             else:

@@ -272,5 +272,19 @@ def test_paper_hand_tracker_servo_stance_is_the_envs_servo():
     ref = HandReference(t2[1], np.array([0.0, 0.0, 1.0]), frame="torso")
     paper = tr._free(d.qpos, d.qvel, {"right": ref})
     assert np.allclose(u[7:], paper[sc.robot.actuator_ids["right"]], atol=1e-9)
+    # ik_posture: the free arm's null-space rest posture is the servo's joint reference
+    tr2 = PaperHandTracker(latched_law="servo", velocity_feedforward=True, ik_posture=True)
+    d.time -= 0.02
+    tr2.reset(m, d, sc.robot)
+    tr2(m, d, target, both)
+    d.time += 0.02
+    u2 = tr2(m, d, t2, left_only)
+    q_ref = servo(m, d, t2, left_only)
+    paper2 = tr2._free(d.qpos, d.qvel, {"right": ref}, {"right": q_ref[7:]})
+    assert np.allclose(u2[7:], paper2[sc.robot.actuator_ids["right"]], atol=1e-9)
+    assert not np.allclose(u2[7:], u[7:], atol=1e-6)  # the posture term differs from the nominal one
+    assert np.allclose(u2[:7], u[:7], atol=1e-9)
     with pytest.raises(ValueError, match="latched_law"):
         PaperHandTracker(latched_law="pd")
+    with pytest.raises(ValueError, match="ik_posture"):
+        PaperHandTracker(ik_posture=True)

@@ -187,3 +187,9 @@ def test_curves_table_keeps_budgets_apart_and_merges(tmp_path, monkeypatch):
     assert f"| EvaReach-v0 | ppo | {small:,} | 0, 1 | {small / 1000:.0f} | 0.50 | 0.50 |" in md
     assert "| EvaReach-v0 | ppo | 1,000,000 | 0 | 1000 | 0.90 | 0.90 |" in md
     assert len(table["commands"]) == 2 and (out / "curves_EvaReach-v0.png").stat().st_size > 0
+    # --timesteps: a budget of its own, its own run folder and cell
+    fake_run("ppo", 0, 300_000, 0.7)
+    assert curves.main(base + ["--seeds", "0", "--timesteps", "300000"]) == 0
+    table = json.loads((out / "table.json").read_text())
+    assert sorted(c["timesteps"] for c in table["cells"]) == [small, small, 300_000, 1_000_000]
+    assert "| EvaReach-v0 | ppo | 300,000 | 0 | 300 | 0.70 | 0.70 |" in (out / "table.md").read_text()

@@ -1,6 +1,6 @@
 """Learning curves: success rate against env steps for SAC, PPO, SAC+demos and PPO+BC, per task.
 
-    python -m train.curves [--budget small|full] [--envs ID ...] [--variants sac ppo sac_demos ppo_bc]
+    python -m train.curves [--budget small|full] [--timesteps N] [--envs ID ...] [--variants sac ppo sac_demos ppo_bc]
                            [--seeds 0 1 2] [--demos ID=DATASET ...] [--runs runs/curves] [--out results/rl]
 
 Each (env, variant, seed, budget) is one ``python -m train`` run in ``RUNS/{env}/{variant}_s{seed}``
@@ -101,6 +101,8 @@ def write_table(cells: list[dict], skipped: list[str], out: Path, commands: list
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m train.curves", description=__doc__.splitlines()[0])
     p.add_argument("--budget", choices=("small", "full"), default="small")
+    p.add_argument("--timesteps", type=int, default=None,
+                   help="env steps per run instead of the budget's (a cell of its own in the table)")
     p.add_argument("--envs", nargs="*", default=list(ENVS), choices=ENVS)
     p.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS))
     p.add_argument("--seeds", nargs="*", type=int, default=[0, 1, 2])
@@ -108,6 +110,8 @@ def main(argv=None) -> int:
     p.add_argument("--runs", type=Path, default=Path("runs/curves"))
     p.add_argument("--out", type=Path, default=Path("results/rl"))
     args = p.parse_args(argv)
+    if args.timesteps is not None and args.timesteps < 1:
+        p.error(f"--timesteps: expected an integer >= 1, got {args.timesteps}")
     demos = dict(item.split("=", 1) for item in args.demos)
     args.out.mkdir(parents=True, exist_ok=True)
     cells, skipped = [], []
@@ -117,7 +121,7 @@ def main(argv=None) -> int:
             if needs_demos and env_id not in demos:
                 skipped.append(f"{env_id} {variant} (no --demos dataset for {env_id})")
                 continue
-            steps = cell_budget(algo, env_id, args.budget)
+            steps = args.timesteps or cell_budget(algo, env_id, args.budget)
             for seed in args.seeds:
                 cells.append(run_cell(env_id, variant, seed, steps, args.runs, demos.get(env_id) if needs_demos else None))
     # Merge with the cells of earlier invocations (same out folder), newest wins per (env, variant, seed, budget).

@@ -197,8 +197,12 @@ class TrackingController:
         }
         self.last: ControlInfo | None = None
 
-    def __call__(self, qpos, qvel, refs: Mapping[str, "HandReference | tuple"]) -> np.ndarray:
-        """Actuator torques, N m, for hand references (world or torso frame: HandReference.frame)."""
+    def __call__(self, qpos, qvel, refs: Mapping[str, "HandReference | tuple"],
+                 q_s: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
+        """Actuator torques, N m, for hand references (world or torso frame: HandReference.frame).
+
+        ``q_s`` (per hand, 7 joint angles, rad) replaces the null-space rest posture of those
+        arms for this call (default: ``params.q_s``, or the nominal pose)."""
         refs = self._check(qpos, qvel, refs)
         p = self.params
         tau = np.zeros(self.nu)
@@ -224,8 +228,10 @@ class TrackingController:
                                      tuple(h for h in hands if h in torso))
             else:
                 t = self.dyn.reduced(qpos, qvel, arms, hands)
-            q_s, ids = self._per_arms[arms]
-            y = p.kps * (q_s - t.q_arm) - p.kds * t.dq_arm
+            q_rest, ids = self._per_arms[arms]
+            if q_s is not None and any(h in q_s for h in arms):
+                q_rest = np.concatenate([np.asarray(q_s[h], float) if h in q_s else self.q_s[h] for h in arms])
+            y = p.kps * (q_rest - t.q_arm) - p.kds * t.dq_arm
             rows_J, rows_b = [], []
             for h in hands:
                 r = refs[h]
@@ -288,17 +294,27 @@ class PaperHandTracker:
     ``velocity_feedforward``: the targets change once per env step; the laws' reference velocity
     is then their last change over the time it took (the targets of a moving reference, as the
     expert's are), else zero (a set point).
+
+    ``ik_posture`` (with ``"servo"``): the free arms' null-space rest posture q_s (Eq. 38) is the
+    servo's joint reference for their target instead of the nominal pose. The paper's task is the
+    hand position alone, so the gripper's tilt is left to the null space; a hand that latches
+    tilted (10-11 deg against the servo's 0.1-0.4 deg, measured on along_rail) is then welded
+    tilted, and the stance servo's tilt task turns the torso against it. The servo's reference
+    keeps the gripper axis parallel to the torso z.
     """
 
     per_physics_step = True
 
     def __init__(self, params: ControllerParams | None = None, latched_law: str = "eq37",
-                 velocity_feedforward: bool = False) -> None:
+                 velocity_feedforward: bool = False, ik_posture: bool = False) -> None:
         self.params = ControllerParams() if params is None else params
         if latched_law not in LAWS + ("servo",):
             raise ValueError(f"latched_law: expected one of {LAWS + ('servo',)}, got {latched_law!r}")
         self.latched_law = latched_law
         self.velocity_feedforward = bool(velocity_feedforward)
+        if ik_posture and latched_law != "servo":
+            raise ValueError("ik_posture: needs latched_law='servo' (the servo's IK gives the posture)")
+        self.ik_posture = bool(ik_posture)
         self._free: TrackingController | None = None
         self._held: TrackingController | None = None
         self._servo = None
@@ -347,9 +363,11 @@ class PaperHandTracker:
             free = {h: refs[h] for i, h in enumerate(HANDS) if not latched[i]}
             held = {h: refs[h] for i, h in enumerate(HANDS) if latched[i]}
             if self.latched_law == "servo":
-                u = self._free(data.qpos, data.qvel, free) if free else np.zeros(self._free.nu)
                 if self._q_ref is None:  # the IK step once per new target, as the env's servo tracker
                     self._q_ref = self._servo(model, data, p_target_B, latched)
+                q_s = ({h: self._q_ref[7 * i: 7 * i + 7] for i, h in enumerate(HANDS) if not latched[i]}
+                       if self.ik_posture else None)
+                u = self._free(data.qpos, data.qvel, free, q_s) if free else np.zeros(self._free.nu)
                 tau = self._kp * (self._q_ref - data.qpos[self._qadr]) - self._kd * data.qvel[self._dadr]
                 for i, h in enumerate(HANDS):
                     if latched[i]:
