@@ -108,6 +108,11 @@ class PlanExpert:
         self.dt = float(self.env.dt)
         if self.p.attitude not in ("yaw", "full"):
             raise ValueError(f"ExpertParams.attitude: expected 'yaw' or 'full', got {self.p.attitude!r}")
+        if not (np.isfinite(self.p.unload_s) and self.p.unload_s >= 0):
+            raise ValueError(f"ExpertParams.unload_s: expected a finite number >= 0 (s), got {self.p.unload_s!r}")
+        if not (0.0 <= self.p.grip_governor_fraction <= 1.0):
+            raise ValueError("ExpertParams.grip_governor_fraction: expected a fraction in [0, 1] (0: off), "
+                             f"got {self.p.grip_governor_fraction!r}")
         self._load(plan)
         self.reset()
 

@@ -55,6 +55,10 @@ def test_expert_rejects_joint_torque_env(plans):
         PlanExpert(plans["along_rail"], env)
     with pytest.raises(ValueError, match="attitude"):
         PlanExpert(plans["along_rail"], gym.make("EvaHandrail-v0"), ExpertParams(attitude="pitch"))
+    with pytest.raises(ValueError, match="unload_s"):
+        PlanExpert(plans["along_rail"], gym.make("EvaHandrail-v0"), ExpertParams(unload_s=-0.1))
+    with pytest.raises(ValueError, match="grip_governor_fraction"):
+        PlanExpert(plans["along_rail"], gym.make("EvaHandrail-v0"), ExpertParams(grip_governor_fraction=1.5))
 
 
 def test_push_wrapper_moves_torso():
