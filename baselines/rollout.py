@@ -33,9 +33,27 @@ seeds 0..19 (with StartKick); the benchmark's seeds 1000.. were not used. Succes
 them (results/expert/README.md)."""
 
 
-def expert_params(scenario_name: str, **overrides) -> ExpertParams:
-    """The tuned :class:`ExpertParams` of a task, with overrides."""
-    return ExpertParams(**{**EXPERT_TUNING.get(scenario_name, {}), **overrides})
+PAPER_TRACKER_EXPERT = {"swing_lead_s": 0.16, "stance_integral_max_m": 0.06, "replan_threshold_m": 0.08,
+                        "grip_governor_fraction": 0.9}
+"""Expert settings on top of EXPERT_TUNING when the env's tracker is :func:`paper_tracker` (its free
+hand lags the servo's: a longer swing lead; its grasps latch a few degrees tilted, which leaves a
+steady stance error: a wider integrator and a later replan). Chosen on seed 0 of both tasks."""
+
+
+def paper_tracker():
+    """The paper's controllers as the env's tracker, as the crawl uses them: eq37 (kp 100, kd 20,
+    null-space kps 100, kds 20) on free hands, with the servo IK's posture in the null space, and
+    the env's joint servo on held hands (:class:`baselines.control.controllers.PaperHandTracker`)."""
+    from baselines.control.controllers import ControllerParams, PaperHandTracker
+
+    return PaperHandTracker(ControllerParams(kps=100.0, kds=20.0), latched_law="servo", ik_posture=True)
+
+
+def expert_params(scenario_name: str, paper_controllers: bool = False, **overrides) -> ExpertParams:
+    """The tuned :class:`ExpertParams` of a task (with :data:`PAPER_TRACKER_EXPERT` for the paper's
+    controllers as the tracker), with overrides."""
+    extra = PAPER_TRACKER_EXPERT if paper_controllers else {}
+    return ExpertParams(**{**EXPERT_TUNING.get(scenario_name, {}), **extra, **overrides})
 
 
 _PLANS: dict = {}
@@ -108,16 +126,22 @@ def planner_result(scenario_name: str):
 
 def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params: ExpertParams | None = None,
             env_kwargs: dict | None = None, wrappers=(), render: bool = False, env=None,
-            planner_replan: bool = False) -> RolloutResult:
+            planner_replan: bool = False, paper_controllers: bool = False) -> RolloutResult:
     """One expert episode; metrics per issue 6 (units in the keys).
 
     ``planner_replan``: replan with the planner itself from the executed state
     (:class:`baselines.replanning.PlannerReplanner` on :func:`planner_result`; the expert follows
     that result's plan); otherwise drift is handled by the expert's local blend.
+    ``paper_controllers``: the env's tracker is :func:`paper_tracker` (the paper's laws on the
+    free hands) and the expert's default settings add :data:`PAPER_TRACKER_EXPERT`.
     """
     own = env is None
+    if paper_controllers and not own:
+        raise ValueError("rollout: paper_controllers builds its own env; pass env_kwargs, not env")
     if own:
         kw = dict(env_kwargs or {})
+        if paper_controllers:
+            kw.setdefault("tracker", paper_tracker())
         if render:
             kw.setdefault("render_mode", "rgb_array")
         env = gym.make(env_id, **kw)
@@ -132,7 +156,7 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
         plan = replanner.initial.plan
     if plan is None:
         plan = load_plan(u.scenario.name)
-    expert = PlanExpert(plan, env, params or expert_params(u.scenario.name), replanner=replanner)
+    expert = PlanExpert(plan, env, params or expert_params(u.scenario.name, paper_controllers), replanner=replanner)
     obs, info = env.reset(seed=seed)
     expert.reset()
     events, frames = [], []
@@ -162,6 +186,7 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
         "return": float(ret),
         "n_replans": expert.n_replans,
         "n_planner_replans": expert.n_planner_replans,
+        "tracker": type(u.tracker).__name__,
         "planner_replans": [] if replanner is None else replanner.log,
     }
     metrics["success"] = bool(metrics["final_error_m"] <= POSITION_TOL_M and yaw_err <= YAW_TOL_RAD

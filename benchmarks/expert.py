@@ -8,7 +8,8 @@ _planner / _noreplan (20 N for 0.2 s at t = 3 s, random horizontal direction; dr
 expert's local blend, by the planner replanning from the executed state with the blend as its
 fallback, or not at all), expert_planner_replan_success_rate (of the replans the planner
 attempted in those episodes, not refused before solving for a schedule mismatch, the fraction
-that solved), expert_episode_wall_s.
+that solved), expert_episode_wall_s, and (full) expert_success_rate_paper_controllers: the same
+seeds with the paper's controllers as the env's tracker (baselines.rollout.paper_tracker).
 Starts are perturbed with baselines.perturb.StartKick (random torso twist within 1 cm/s, 0.01 rad/s).
 quick: 5 seeds, no push study; full: 20 seeds (1000..1019, not used for tuning) and the push study.
 """
@@ -26,9 +27,10 @@ SEED0 = 1000
 """Benchmark seeds start here: the expert's settings were chosen on seeds 0..9, these are held out."""
 
 
-def _rate(env_id, seeds, wrappers, planner_replan=False, **kw):
+def _rate(env_id, seeds, wrappers, planner_replan=False, paper_controllers=False, **kw):
     sc = ENV_SCENARIO[env_id]
-    ms = [rollout(env_id, s, wrappers=wrappers, params=expert_params(sc, **kw), planner_replan=planner_replan).metrics
+    ms = [rollout(env_id, s, wrappers=wrappers, params=expert_params(sc, paper_controllers, **kw),
+                  planner_replan=planner_replan, paper_controllers=paper_controllers).metrics
           for s in seeds]
     return ms, float(np.mean([m["success"] for m in ms]))
 
@@ -42,6 +44,7 @@ def run(quick: bool) -> dict:
         out["expert_push_success_rate_planner"] = {}
         out["expert_planner_replan_success_rate"] = {}
         out["expert_push_success_rate_noreplan"] = {}
+        out["expert_success_rate_paper_controllers"] = {}
     for env_id, sc in ENV_SCENARIO.items():
         t0 = time.perf_counter()
         ms, rate = _rate(env_id, seeds, (StartKick,))
@@ -58,6 +61,7 @@ def run(quick: bool) -> dict:
             tries = [r["success"] for m in ms_p for r in m["planner_replans"] if r["iterations"] > 0]
             out["expert_planner_replan_success_rate"][sc] = float(np.mean(tries)) if tries else float("nan")
             _, out["expert_push_success_rate_noreplan"][sc] = _rate(env_id, seeds, (StartKick, TorsoPush), replan=False)
+            _, out["expert_success_rate_paper_controllers"][sc] = _rate(env_id, seeds, (StartKick,), paper_controllers=True)
     return out
 
 

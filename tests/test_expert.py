@@ -223,3 +223,15 @@ def test_grip_governor_scales_an_overloaded_hands_correction(plans):
     assert m.sum() >= 2 and np.linalg.norm((base[1] - h_B[1])[m]) > 1e-3
     assert np.allclose((gov[1] - h_B[1])[m], k * (base[1] - h_B[1])[m], atol=1e-6)
     assert np.allclose(gov[0], base[0], atol=1e-6)  # the left hand carries nothing: unchanged
+
+
+def test_expert_with_the_papers_controllers_reaches_the_goal(plans):
+    # The env's tracker is the paper's eq37 on the free hands (the servo on held ones): the same
+    # expert, with its PAPER_TRACKER_EXPERT settings, carries the along_rail crawl out
+    res = rollout("EvaHandrail-v0", seed=0, plan=plans["along_rail"], paper_controllers=True)
+    m = res.metrics
+    assert m["tracker"] == "PaperHandTracker" and m["success"], m
+    assert m["slips"] == 0 and m["missed_grasps"] == 0 and m["max_grasp_point_error_m"] <= GRASP_POINT_TOL_M
+    with pytest.raises(ValueError, match="paper_controllers"):
+        import gymnasium as gym
+        rollout(env=gym.make("EvaHandrail-v0"), paper_controllers=True)
