@@ -16,6 +16,10 @@ then a grasp command). Two modes per hand, decided by the plan's grasp schedule:
   the planned point, so that the latch (3 cm, 0.1 m/s) catches it there; it opens when the plan's
   grasp ends (held back while the other hand is not latched: never let go of both).
 
+The expert is tracker-agnostic: with the paper's controllers as the env's tracker
+(``baselines.rollout.paper_tracker()``, eq37 on the free hands) it runs as it is, with the
+settings of ``baselines.rollout.PAPER_TRACKER_EXPERT`` (``rollout(..., paper_controllers=True)``).
+
 Drift handling (:meth:`PlanExpert.replan`, on drift beyond ``replan_threshold_m``):
 
 - with a ``replanner`` (:class:`baselines.replanning.PlannerReplanner`), the planner re-solves the
