@@ -212,6 +212,11 @@ class PlanExpert:
                 nxt = row
         return cur, nxt
 
+    def _scale_stance(self, i: int, target: np.ndarray, h_B: np.ndarray, k: float) -> None:
+        """Scale held hand i's stance correction (target minus where the hand is) and its integrator by k."""
+        target[i] = h_B[i] + k * (target[i] - h_B[i])
+        self._integ[i] *= k
+
     # ------------------------------------------------------------------ policy
     def __call__(self, obs, info) -> np.ndarray:
         """The action (8,), float32, for the env's current state."""
@@ -264,13 +269,9 @@ class PlanExpert:
                                          -p.stance_integral_max_m, p.stance_integral_max_m)
                 target[i] = d_des + p.stance_kp * e + self._integ[i]
                 if f_gov is not None and f_hand[i] > f_gov:
-                    k = (f_gov / f_hand[i]) ** 2
-                    self._integ[i] *= k
-                    target[i] = h_B[i] + k * (target[i] - h_B[i])
+                    self._scale_stance(i, target, h_B, (f_gov / f_hand[i]) ** 2)
                 if p.unload_s > 0 and cur is not None and latched[1 - i] and cur["t_end_s"] < self.T - 1e-9:
-                    k = float(np.clip((cur["t_end_s"] - ta) / p.unload_s, 0.0, 1.0))
-                    target[i] = h_B[i] + k * (target[i] - h_B[i])
-                    self._integ[i] *= k
+                    self._scale_stance(i, target, h_B, float(np.clip((cur["t_end_s"] - ta) / p.unload_s, 0.0, 1.0)))
                 other = 1 - i
                 # an early latch (within close_lead_s of the planned start, at that grasp's point) is
                 # the next grasp, not a release; a hold still on the previous point is released
@@ -298,8 +299,9 @@ class PlanExpert:
         a[0:3], a[3], a[4:7], a[7] = a_t[0], cmd[0], a_t[1], cmd[1]
         lg = self.log
         lg["t"].append(t)
-        lg["o_des_W"].append(self.reference(t)[0])
-        lg["rpy_des"].append(self.reference(t)[2])
+        o_log, _, rpy_log = self.reference(t)
+        lg["o_des_W"].append(o_log)
+        lg["rpy_des"].append(rpy_log)
         lg["o_W"].append(o)
         lg["rpy"].append(matrix_to_rpy(R))
         lg["cmd"].append(cmd.copy())

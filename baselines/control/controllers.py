@@ -362,25 +362,24 @@ class PaperHandTracker:
         else:
             free = {h: refs[h] for i, h in enumerate(HANDS) if not latched[i]}
             held = {h: refs[h] for i, h in enumerate(HANDS) if latched[i]}
-            if self.latched_law == "servo":
-                if self._q_ref is None:  # the IK step once per new target, as the env's servo tracker
-                    self._q_ref = self._servo(model, data, p_target_B, latched)
-                q_s = ({h: self._q_ref[7 * i: 7 * i + 7] for i, h in enumerate(HANDS) if not latched[i]}
-                       if self.ik_posture else None)
+            if self.latched_law == "servo" or self.params.variant == "single":
+                # each arm its own law: the free ones the paper's, the held ones latched_law
+                q_s = None
+                if self.latched_law == "servo":
+                    if self._q_ref is None:  # the IK step once per new target, as the env's servo tracker
+                        self._q_ref = self._servo(model, data, p_target_B, latched)
+                    if self.ik_posture:
+                        q_s = {h: self._q_ref[7 * i: 7 * i + 7] for i, h in enumerate(HANDS) if not latched[i]}
+                    u_h = np.zeros(self._free.nu)
+                    u_h[self._ids] = self._kp * (self._q_ref - data.qpos[self._qadr]) - self._kd * data.qvel[self._dadr]
+                else:
+                    u_h = self._held(data.qpos, data.qvel, held)
                 u = self._free(data.qpos, data.qvel, free, q_s) if free else np.zeros(self._free.nu)
-                tau = self._kp * (self._q_ref - data.qpos[self._qadr]) - self._kd * data.qvel[self._dadr]
-                for i, h in enumerate(HANDS):
-                    if latched[i]:
-                        ids = self._free.robot.actuator_ids[h]
-                        u[ids] = tau[7 * i: 7 * i + 7]
-            # Single-arm laws act per arm, so each arm may use its own law; combined: the held law.
-            elif self.params.variant == "single":
-                u = self._free(data.qpos, data.qvel, free) if free else np.zeros(self._free.nu)
-                u_h = self._held(data.qpos, data.qvel, held)
                 for i, h in enumerate(HANDS):
                     if latched[i]:
                         ids = self._free.robot.actuator_ids[h]
                         u[ids] = u_h[ids]
+            # combined variant with a law of its own for held hands: the held law on both
             else:
                 u = self._held(data.qpos, data.qvel, refs)
         return u[self._ids]

@@ -114,10 +114,11 @@ def goal_graspables(sc: Scenario, robot: RobotInfo, sites: dict | None = None) -
     return {h: [gid for gid, g in sites.items() if meets_box(g, sc, og, Rg, robot.p_bar_B[h], eps)] for h in HANDS}
 
 
-def goal_unreachable(sc: Scenario, robot: RobotInfo | None = None) -> str:
-    """Why the goal cannot be held (a hand whose box at the goal pose meets no graspable), or ''."""
+def goal_unreachable(sc: Scenario, robot: RobotInfo | None = None, goal_ok: dict | None = None) -> str:
+    """Why the goal cannot be held (a hand whose box at the goal pose meets no graspable), or ''
+    (``goal_ok``: :func:`goal_graspables`, if at hand)."""
     robot = robot or robot_info()
-    bad = [h for h, gids in goal_graspables(sc, robot).items() if not gids]
+    bad = [h for h, gids in (goal_ok or goal_graspables(sc, robot)).items() if not gids]
     if not bad:
         return ""
     return (f"at the goal pose no graspable meets the Eq. 13 box of the {' and '.join(bad)} hand "
@@ -150,7 +151,7 @@ def candidates(sc: Scenario, robot: RobotInfo, prm: PlannerParameters) -> tuple[
     reach = 1.5 * float(np.linalg.norm(eps))
     goal_ok = goal_graspables(sc, robot, sites)
     if not all(goal_ok.values()):
-        return [], goal_unreachable(sc, robot)
+        return [], goal_unreachable(sc, robot, goal_ok)
     og = robot.torso_position_W(sc.goal, sc.surface)
     Rg = rpy_to_matrix(sc.goal.rpy)
     if N == 1:
