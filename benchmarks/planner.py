@@ -94,7 +94,7 @@ def replan_mid(res, frac: float = 0.5) -> dict:
     """Warm-started replan of a solved plan from its own state at frac * T."""
     q = replan(res, frac * res.plan.duration_s)
     a = q.attempts[-1] if q.attempts else {}
-    return {"success": q.success, "solve_time_s": a.get("solve_time_s", float("nan")),
+    return {"success": q.success, "solve_time_s": a.get("solve_time_s", float("nan")), "total_time_s": q.total_time_s,
             "solve_cpu_s": a.get("solve_cpu_s", float("nan")), "iterations": a.get("iterations", 0)}
 
 
@@ -123,7 +123,7 @@ def run(quick: bool) -> dict:
     """Solve the cases; returns benchmark keys -> {case: number} or a number."""
     keys = ("planner_solve_time_s", "planner_solve_cpu_s", "planner_build_time_s", "planner_total_time_s",
             "planner_iterations", "planner_n_variables", "planner_n_constraints", "planner_max_violation",
-            "planner_success", "planner_replan_time_s", "planner_replan_cpu_s", "planner_replan_iterations",
+            "planner_success", "planner_replan_time_s", "planner_replan_total_time_s", "planner_replan_cpu_s", "planner_replan_iterations",
             "planner_replan_success", "planner_replan_perturbed_success_rate")
     out = {k: {} for k in keys}
     repeats = 3 if quick else 5
@@ -145,6 +145,7 @@ def run(quick: bool) -> dict:
         if name in replan_cases and res.success:
             rp = replan_mid(runs[-1])
             out["planner_replan_time_s"][name] = rp["solve_time_s"]
+            out["planner_replan_total_time_s"][name] = rp["total_time_s"]
             out["planner_replan_cpu_s"][name] = rp["solve_cpu_s"]
             out["planner_replan_iterations"][name] = rp["iterations"]
             out["planner_replan_success"][name] = float(rp["success"])

@@ -146,6 +146,32 @@ def test_plan_save_load_round_trip_and_any_rate(consistency_result, tmp_path):
     assert len(s50["t"]) == int(np.floor(plan.duration_s * 50 + 1e-9)) + 1 and np.allclose(np.diff(s50["t"]), 0.02)
 
 
+def test_dense_attitude_check_matches_the_numpy_rk4_of_thdot():
+    """The float-arithmetic RK4 of the 1 ms attitude check is the same integration as one written
+    with _thdot on numpy arrays (the model's rotation and Euler-rate functions), to rounding."""
+    from baselines.planner import plan as P
+
+    rng = np.random.default_rng(3)
+    t = np.cumsum(np.concatenate([[0.0], rng.uniform(0.5e-3, 1.5e-3, 400)]))
+    L = np.cumsum(rng.normal(0.0, 0.05, (len(t), 3)), axis=0)
+    L_half = 0.5 * (L[:-1] + L[1:]) + rng.normal(0.0, 0.01, (len(t) - 1, 3))
+    ref = np.cumsum(rng.normal(0.0, 2e-3, (len(t), 3)), axis=0) + np.array([0.1, -0.2, 0.3])
+    Minv = np.linalg.inv(robot_info().inertia_nominal_B)
+    th, err = ref[0].copy(), 0.0
+    for i in range(1, len(t)):
+        h = t[i] - t[i - 1]
+        k1 = P._thdot(th, L[i - 1], Minv)
+        k2 = P._thdot(th + h / 2 * k1, L_half[i - 1], Minv)
+        k3 = P._thdot(th + h / 2 * k2, L_half[i - 1], Minv)
+        k4 = P._thdot(th + h * k3, L[i], Minv)
+        th = th + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        err = max(err, float(np.max(np.abs(th - ref[i]))))
+    assert err > 1e-3  # the reference path is not the integral: the check has something to find
+    assert P._attitude_drift(t, ref, L, L_half, Minv) == pytest.approx(err, rel=1e-12, abs=1e-15)
+    R = P.rot_matrices(ref[:50])
+    assert np.allclose(R, np.stack([rpy_to_matrix(x) for x in ref[:50]]), atol=1e-14)
+
+
 def test_dense_check_catches_a_grasp_off_its_rail_and_a_force_over_the_limit(consistency_result):
     plan = consistency_result.plan
     moved = Plan(plan.scenario, plan.params, plan.timeline, plan.durations_s, plan.X, plan.TH, plan.substeps,

@@ -27,9 +27,64 @@ def _thdot(th, L_W, Minv):
     return euler_rates(th, R @ (Minv @ (R.T @ L_W)), np)
 
 
+def _attitude_drift(t: np.ndarray, rpy: np.ndarray, L: np.ndarray, L_half: np.ndarray, Minv: np.ndarray) -> float:
+    """Largest |theta_RK4(t_i) - rpy_i| when theta' = :func:`_thdot` is integrated by RK4 from
+    rpy[0] over the grid t, with L at the grid points and L_half at the interval midpoints.
+
+    The same arithmetic as :func:`_thdot` written on Python floats: the loop is sequential (one
+    global integration) and numpy's per-call cost on 3-vectors made it ~80 % of plan_scenario's
+    time outside IPOPT.
+    """
+    from math import cos, sin
+
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(Minv, float).tolist()
+
+    def f(a, b, c, l0, l1, l2):
+        cr, sr, cp, sp, cy, sy = cos(a), sin(a), cos(b), sin(b), cos(c), sin(c)
+        r00, r01, r02 = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+        r10, r11, r12 = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+        r20, r21, r22 = -sp, cp * sr, cp * cr
+        b0 = r00 * l0 + r10 * l1 + r20 * l2  # R^T L
+        b1 = r01 * l0 + r11 * l1 + r21 * l2
+        b2 = r02 * l0 + r12 * l1 + r22 * l2
+        c0 = m00 * b0 + m01 * b1 + m02 * b2  # M^-1 R^T L
+        c1 = m10 * b0 + m11 * b1 + m12 * b2
+        c2 = m20 * b0 + m21 * b1 + m22 * b2
+        w0 = r00 * c0 + r01 * c1 + r02 * c2  # omega_W
+        w1 = r10 * c0 + r11 * c1 + r12 * c2
+        w2 = r20 * c0 + r21 * c1 + r22 * c2
+        rx = (cy * w0 + sy * w1) / cp  # euler_rates
+        return rx, -sy * w0 + cy * w1, w2 + sp * rx
+
+    tl, Ll, Hl, ref = t.tolist(), L.tolist(), L_half.tolist(), rpy.tolist()
+    x0, x1, x2 = ref[0]
+    err = 0.0
+    for i in range(1, len(tl)):
+        h = tl[i] - tl[i - 1]
+        h2 = 0.5 * h
+        la, lm, lb = Ll[i - 1], Hl[i - 1], Ll[i]
+        a0, a1, a2 = f(x0, x1, x2, la[0], la[1], la[2])
+        b0, b1, b2 = f(x0 + h2 * a0, x1 + h2 * a1, x2 + h2 * a2, lm[0], lm[1], lm[2])
+        c0, c1, c2 = f(x0 + h2 * b0, x1 + h2 * b1, x2 + h2 * b2, lm[0], lm[1], lm[2])
+        d0, d1, d2 = f(x0 + h * c0, x1 + h * c1, x2 + h * c2, lb[0], lb[1], lb[2])
+        h6 = h / 6.0
+        x0 += h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+        x1 += h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+        x2 += h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+        r = ref[i]
+        e = max(abs(x0 - r[0]), abs(x1 - r[1]), abs(x2 - r[2]))
+        if e > err:
+            err = e
+    return err
+
+
 def rot_matrices(rpy: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) R = Rz Ry Rx for (n, 3) Euler angles."""
-    return np.stack([rot_matrix(x, np) for x in rpy])
+    """(n, 3, 3) R = Rz Ry Rx for (n, 3) Euler angles (:func:`rot_matrix`, batched)."""
+    rpy = np.asarray(rpy, float)
+    (cr, cp, cy), (sr, sp, sy) = np.cos(rpy).T, np.sin(rpy).T
+    return np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+                     sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+                     -sp, cp * sr, cp * cr], axis=-1).reshape(-1, 3, 3)
 
 
 @dataclass
@@ -303,20 +358,9 @@ class Plan:
         dL = float(np.max(np.linalg.norm(L1 - self.X[js + 1, 6:9], axis=1)))
         t = S["t"]
         half = self.sample(np.concatenate([t[:-1] + 0.5 * np.diff(t)]))["L"]
-        Lg = S["L"]
-        th = S["rpy"][0].copy()
-        err = 0.0
-        Minv = self._Minv
-        for i in range(1, len(t)):
-            h = t[i] - t[i - 1]
-            k1 = _thdot(th, Lg[i - 1], Minv)
-            k2 = _thdot(th + h / 2 * k1, half[i - 1], Minv)
-            k3 = _thdot(th + h / 2 * k2, half[i - 1], Minv)
-            k4 = _thdot(th + h * k3, Lg[i], Minv)
-            th = th + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            err = max(err, float(np.max(np.abs(th - S["rpy"][i]))))
+        err = _attitude_drift(t, S["rpy"], S["L"], half, self._Minv)
         R = rot_matrix(S["rpy"][-1], np)
-        w_end = R @ (Minv @ (R.T @ Lg[-1]))
+        w_end = R @ (self._Minv @ (R.T @ S["L"][-1]))
         return {"dynamics_linear_defect_m": dr, "dynamics_linear_defect_mps": dv,
                 "dynamics_angular_momentum_defect_Nms": dL, "dynamics_attitude_drift_rad": err,
                 "final_angular_velocity_radps": float(np.linalg.norm(w_end))}
