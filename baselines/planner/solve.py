@@ -397,11 +397,10 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: d
     # IPOPT cannot cope with a constant row that is active (its Jacobian row is zero).
     lam_g = sol.lam_g.copy()
     rowptr, cols = form.jacobian_rows()
-    fixed = lbx == ubx
-    for i in range(len(lbg)):
-        c = cols[rowptr[i]:rowptr[i + 1]]
-        if len(c) == 0 or fixed[c].all():
-            lbg[i], ubg[i], lam_g[i] = -np.inf, np.inf, 0.0
+    free_entries = np.bincount(np.repeat(np.arange(len(lbg)), np.diff(rowptr)), weights=(lbx != ubx)[cols],
+                               minlength=len(lbg))
+    const = free_entries == 0  # no Jacobian entry, or every one on a committed variable
+    lbg[const], ubg[const], lam_g[const] = -np.inf, np.inf, 0.0
     new = form.solve(x_init=x_prev, lam_x=sol.lam_x, lam_g=lam_g, bounds=(lbx, ubx, lbg, ubg), params=pv)
     row = {"candidate": form.cand.describe(), "status": new.status, "iterations": new.iterations,
            "solve_time_s": new.solve_time_s, "solve_cpu_s": new.solve_cpu_s, "build_time_s": new.build_time_s,
