@@ -8,6 +8,14 @@ a random torso twist per seed, recorded in the env spec so ``dataset.recover_env
 recreates the same env) and saves observations, actions, rewards, terminations, truncations and
 a fixed-shape subset of the infos (``INFO_KEYS``). Datasets go to ``MINARI_DATASETS_PATH`` (or
 ``--root``). ``load_demos(dataset_id)`` loads one; ``train.demos.load_transitions`` reads them too.
+
+``--action-noise SIGMA`` executes the expert's action plus N(0, SIGMA^2) on its continuous entries
+(:class:`baselines.perturb.ActionNoise`, also in the env spec) and records the clean one: DART
+data, the expert correcting drift it did not cause, for behaviour cloning. Cloned on clean demos
+only, a policy leaves the demonstrated states within a few grasps and never sees how to recover
+(results/rl/README.md has the numbers).
+
+    python -m baselines.demos --env EvaHandrail-v0 --episodes 200 --action-noise 0.03 --out eva/handrail-dart-v0
 """
 from __future__ import annotations
 
@@ -21,7 +29,7 @@ import numpy as np
 import eva_gym  # noqa: F401
 from eva_gym.scenario import HANDS
 
-from .perturb import StartKick
+from .perturb import ActionNoise, StartKick
 from .rollout import ENV_SCENARIO, expert_params, load_plan
 from .expert import PlanExpert
 from .reach import ReachExpert
@@ -56,11 +64,17 @@ def _make_callback():
     return EvaStepData
 
 
-def make_env(env_id: str, kick_v_mps: float = 0.01, kick_w_radps: float = 0.01, **kw) -> gym.Env:
-    """The demo env: gym.make(env_id) with a StartKick (in env.spec, so Minari can recreate it)."""
+def make_env(env_id: str, kick_v_mps: float = 0.01, kick_w_radps: float = 0.01, action_noise: float = 0.0,
+             **kw) -> gym.Env:
+    """The demo env: gym.make(env_id) with a StartKick, and an ActionNoise when ``action_noise`` > 0
+    (both in env.spec, so Minari can recreate them)."""
     if env_id not in DEFAULT_IDS:
         raise ValueError(f"env: expected one of {sorted(DEFAULT_IDS)}, got {env_id!r}")
-    return StartKick(gym.make(env_id, **kw), v_mps=kick_v_mps, w_radps=kick_w_radps)
+    if isinstance(action_noise, bool) or not isinstance(action_noise, (int, float)) or not np.isfinite(action_noise) \
+            or action_noise < 0:
+        raise ValueError(f"action_noise: expected a finite number >= 0, got {action_noise!r}")
+    env = StartKick(gym.make(env_id, **kw), v_mps=kick_v_mps, w_radps=kick_w_radps)
+    return ActionNoise(env, sigma=action_noise) if action_noise > 0 else env
 
 
 def make_expert(env_id: str, env):
@@ -71,18 +85,21 @@ def make_expert(env_id: str, env):
     return ReachExpert(env)
 
 
-def collect(env_id: str, episodes: int, dataset_id: str | None = None, seed: int = 0, **env_kw):
+def collect(env_id: str, episodes: int, dataset_id: str | None = None, seed: int = 0, action_noise: float = 0.0,
+            **env_kw):
     """Roll the expert out for ``episodes`` seeds (seed, seed+1, ...) and create the Minari dataset.
 
-    Returns the dataset and, per episode, whether the expert succeeded (``info["is_success"]``,
-    or for a crawl a final torso error <= 3 cm)."""
+    ``action_noise`` > 0: the env executes the expert's action plus that much Gaussian noise
+    (:func:`make_env`), the dataset records the expert's own. Returns the dataset and, per
+    episode, whether the expert succeeded (``info["is_success"]``, or for a crawl a final torso
+    error <= 3 cm)."""
     import minari
     from minari import DataCollector
 
     if not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes: expected an integer >= 1, got {episodes!r}")
     dataset_id = dataset_id or DEFAULT_IDS.get(env_id)
-    env = make_env(env_id, **env_kw)
+    env = make_env(env_id, action_noise=action_noise, **env_kw)
     col = DataCollector(env, step_data_callback=_make_callback(), record_infos=True)
     expert = make_expert(env_id, env)
     succ = []
@@ -100,7 +117,9 @@ def collect(env_id: str, episodes: int, dataset_id: str | None = None, seed: int
     ds = col.create_dataset(dataset_id=dataset_id, algorithm_name=f"{name} ({type(expert).__module__})",
                             author="eva-gym", code_permalink="baselines/demos.py",
                             description=f"{name} on {env_id}: {episodes} episodes, seeds {seed}..{seed + episodes - 1}, "
-                                        "StartKick start perturbation.")
+                                        "StartKick start perturbation"
+                                        + (f", ActionNoise sigma {action_noise} on the executed actions (recorded: the "
+                                           "expert's clean ones)." if action_noise > 0 else "."))
     col.close()
     return ds, succ
 
@@ -119,10 +138,14 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=None, help="Minari dataset id (default per env, e.g. eva/handrail-expert-v0)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--root", default=None, help="datasets folder (sets MINARI_DATASETS_PATH)")
+    ap.add_argument("--action-noise", type=float, default=0.0, metavar="SIGMA",
+                    help="execute the expert's action + N(0, SIGMA^2) on its continuous entries, record the clean one (DART)")
     a = ap.parse_args(argv)
+    if not (np.isfinite(a.action_noise) and a.action_noise >= 0):
+        ap.error(f"--action-noise: expected a finite number >= 0, got {a.action_noise}")
     if a.root:
         os.environ["MINARI_DATASETS_PATH"] = a.root
-    ds, succ = collect(a.env, a.episodes, a.out, a.seed)
+    ds, succ = collect(a.env, a.episodes, a.out, a.seed, action_noise=a.action_noise)
     print(f"{ds.spec.dataset_id}: {ds.total_episodes} episodes, {ds.total_steps} steps, "
           f"expert succeeded in {sum(succ)}/{len(succ)}")
     return 0

@@ -6,8 +6,13 @@
 - :class:`StartKick`: at reset, a random torso twist (uniform per axis within +/- ``v_mps``,
   +/- ``w_radps``) from the env's seeded ``np_random``: a start-state perturbation that keeps the
   planned start grasps valid.
+- :class:`ActionNoise`: Gaussian noise of ``sigma`` (in the normalized action units) added to every
+  continuous action entry before the env sees it (hand targets, or joint torques); the grasp
+  commands pass unchanged. Recording the *clean* action while the noisy one is executed is DART
+  (Laskey et al. 2017): demonstrations of the expert correcting its own drift, the states a cloned
+  policy reaches once it errs.
 
-Both are deterministic given the reset seed, so replaying actions reproduces the episode.
+All are deterministic given the reset seed, so replaying actions reproduces the episode.
 """
 from __future__ import annotations
 
@@ -82,3 +87,36 @@ class StartKick(gym.Wrapper, gym.utils.RecordConstructorArgs):
         qvel[0:3] += rng.uniform(-self.v_mps, self.v_mps, 3)
         qvel[3:6] += rng.uniform(-self.w_radps, self.w_radps, 3)
         return u.set_state(u.data.qpos, qvel), info
+
+
+class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Add N(0, sigma^2) to the continuous action entries (normalized units), clip to [-1, 1].
+
+    The noise is drawn from a generator seeded at every reset from the env's seeded
+    ``np_random``, so a reset seed fixes the episode. The grasp commands (indices 3 and 7 in
+    ``hand_target`` mode, 14 and 15 in ``joint_torque``) are never perturbed.
+    """
+
+    def __init__(self, env, sigma: float = 0.03):
+        gym.utils.RecordConstructorArgs.__init__(self, sigma=sigma)
+        gym.Wrapper.__init__(self, env)
+        _check("sigma", sigma)
+        self.sigma = float(sigma)
+        u = env.unwrapped
+        n = env.action_space.shape[0]
+        grasp = (3, 7) if u.control_mode == "hand_target" else (n - 2, n - 1)
+        self._mask = np.ones(n, bool)
+        self._mask[list(grasp)] = False
+        self._rng = np.random.default_rng(0)
+
+    def reset(self, **kw):
+        obs, info = self.env.reset(**kw)
+        self._rng = np.random.default_rng(int(self.env.unwrapped.np_random.integers(2 ** 63)))
+        return obs, info
+
+    def step(self, action):
+        a = np.array(action, dtype=np.float64)  # a copy: the caller's (recorded) action stays clean
+        if self.sigma > 0.0 and a.shape == self._mask.shape:
+            a[self._mask] += self._rng.normal(0.0, self.sigma, int(self._mask.sum()))
+            np.clip(a, -1.0, 1.0, out=a)
+        return self.env.step(a.astype(np.float32))
