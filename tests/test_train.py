@@ -17,6 +17,38 @@ from train.run import RunSpec, evaluate_run, load_run, random_policy_success, tr
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def test_demo_hyperparams_apply_only_with_demos_and_under_overrides():
+    plain = resolve("ppo", "EvaHandrail-v0")
+    bc = resolve("ppo", "EvaHandrail-v0", demos=True)
+    assert plain["learning_rate"] == pytest.approx(3e-4) and "bc_epochs" not in plain
+    assert bc["learning_rate"] == pytest.approx(3e-5) and bc["bc_epochs"] == 40 and bc["bc_freeze_obs_normalization"] is True
+    assert resolve("ppo", "EvaHandrail-v0", {"learning_rate": 1e-4}, demos=True)["learning_rate"] == pytest.approx(1e-4)
+    assert resolve("ppo", "EvaReach-v0", demos=True) == resolve("ppo", "EvaReach-v0")  # no entry: unchanged
+    assert resolve("sac", "EvaHandrail-v0", demos=True) == resolve("sac", "EvaHandrail-v0")
+
+
+def test_frozen_observation_statistics_do_not_move_and_pickle(tmp_path):
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from train.demos import FrozenRunningMeanStd
+
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("EvaReach-v0")]), norm_reward=False)
+    venv.seed(0)
+    venv.reset()
+    venv.obs_rms.mean[:] = 0.5
+    venv.obs_rms = FrozenRunningMeanStd.of(venv.obs_rms)
+    mean, var = venv.obs_rms.mean.copy(), venv.obs_rms.var.copy()
+    for _ in range(20):
+        venv.step(np.zeros((1, 8), np.float32))
+    assert np.array_equal(venv.obs_rms.mean, mean) and np.array_equal(venv.obs_rms.var, var)
+    venv.save(str(tmp_path / "vn.pkl"))
+    back = VecNormalize.load(str(tmp_path / "vn.pkl"), DummyVecEnv([lambda: gym.make("EvaReach-v0")]))
+    assert isinstance(back.obs_rms, FrozenRunningMeanStd) and np.array_equal(back.obs_rms.mean, mean)
+    venv.close()
+    back.close()
+
+
 def test_resolve_and_overrides():
     cfg = resolve("ppo", "EvaReach-v0", dict([parse_override("batch_size=64"), parse_override("normalize=false")]))
     assert cfg["batch_size"] == 64 and cfg["normalize"] is False
@@ -162,10 +194,10 @@ def test_curves_table_keeps_budgets_apart_and_merges(tmp_path, monkeypatch):
 
     runs, out = tmp_path / "runs", tmp_path / "out"
 
-    def fake_run(variant, seed, steps, succ):
-        d = curves.run_dir(runs, "EvaReach-v0", variant, seed, steps)
+    def fake_run(variant, seed, steps, succ, demos=None):
+        d = curves.run_dir(runs, "EvaReach-v0", variant, seed, steps, demos)
         d.mkdir(parents=True)
-        (d / "config.yml").write_text(yaml.safe_dump({"timesteps": steps, "wall_time_s": steps / 1000.0}))
+        (d / "config.yml").write_text(yaml.safe_dump({"timesteps": steps, "wall_time_s": steps / 1000.0, "demos": demos}))
         rows = [{"timesteps": steps // 2, "success_rate": succ / 2}, {"timesteps": steps, "success_rate": succ}]
         (d / "evaluations.json").write_text(json.dumps(rows))
 
@@ -184,12 +216,22 @@ def test_curves_table_keeps_budgets_apart_and_merges(tmp_path, monkeypatch):
     got = sorted((c["timesteps"], c["seed"], c["final_success"]) for c in table["cells"])
     assert got == [(small, 0, 0.4), (small, 1, 0.6), (1_000_000, 0, 0.9)]
     md = (out / "table.md").read_text()
-    assert f"| EvaReach-v0 | ppo | {small:,} | 0, 1 | {small / 1000:.0f} | 0.50 | 0.50 |" in md
-    assert "| EvaReach-v0 | ppo | 1,000,000 | 0 | 1000 | 0.90 | 0.90 |" in md
+    assert f"| EvaReach-v0 | ppo | - | {small:,} | 0, 1 | {small / 1000:.0f} | 0.50 | 0.50 |" in md
+    assert "| EvaReach-v0 | ppo | - | 1,000,000 | 0 | 1000 | 0.90 | 0.90 |" in md
     assert len(table["commands"]) == 2 and (out / "curves_EvaReach-v0.png").stat().st_size > 0
     # --timesteps: a budget of its own, its own run folder and cell
     fake_run("ppo", 0, 300_000, 0.7)
     assert curves.main(base + ["--seeds", "0", "--timesteps", "300000"]) == 0
     table = json.loads((out / "table.json").read_text())
     assert sorted(c["timesteps"] for c in table["cells"]) == [small, small, 300_000, 1_000_000]
-    assert "| EvaReach-v0 | ppo | 300,000 | 0 | 300 | 0.70 | 0.70 |" in (out / "table.md").read_text()
+    assert "| EvaReach-v0 | ppo | - | 300,000 | 0 | 300 | 0.70 | 0.70 |" in (out / "table.md").read_text()
+    # demonstration datasets: one folder and one cell each, named in the table
+    fake_run("ppo_bc", 0, small, 0.3, "eva/a-v0")
+    fake_run("ppo_bc", 0, small, 0.8, "eva/b-v0")
+    bc = ["--envs", "EvaReach-v0", "--variants", "ppo_bc", "--runs", str(runs), "--out", str(out), "--seeds", "0"]
+    assert curves.main(bc + ["--demos", "EvaReach-v0=eva/a-v0"]) == 0
+    assert curves.main(bc + ["--demos", "EvaReach-v0=eva/b-v0"]) == 0
+    md = (out / "table.md").read_text()
+    assert f"| EvaReach-v0 | ppo_bc | eva/a-v0 | {small:,} | 0 |" in md and "| 0.30 | 0.30 |" in md
+    assert f"| EvaReach-v0 | ppo_bc | eva/b-v0 | {small:,} | 0 |" in md and "| 0.80 | 0.80 |" in md
+    assert (runs / "EvaReach-v0" / "ppo_bc_s0_b-v0").is_dir()

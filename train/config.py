@@ -16,7 +16,7 @@ ALGOS = ("sac", "ppo")
 
 # Keys this project's trainer understands beside the algorithm's own constructor arguments.
 RUNNER_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
-               "vec_env", "bc_epochs", "bc_batch_size", "bc_learning_rate"}
+               "vec_env", "bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_freeze_obs_normalization"}
 ALGO_KEYS = {
     "ppo": {"learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range",
             "clip_range_vf", "normalize_advantage", "ent_coef", "vf_coef", "max_grad_norm", "use_sde",
@@ -48,13 +48,30 @@ def parse_override(item: str) -> tuple[str, Any]:
         raise ConfigError(f"--hyperparams {key}: cannot parse {raw!r} ({e})") from None
 
 
-def resolve(algo: str, env_id: str, overrides: dict[str, Any] | None = None, path: Path | None = None) -> dict:
-    """The hyperparameters of ``algo`` for ``env_id``: file entry, then overrides, all keys checked."""
+def demo_hyperparams(algo: str, env_id: str, path: Path | None = None) -> dict:
+    """What ``train/hyperparams/demos.yml`` changes for ``algo`` on ``env_id`` when a run learns
+    from demonstrations (behaviour cloning settings, a fine-tuning learning rate), or {}.
+
+    A file of its own: rl-zoo3 reads ``{algo}.yml`` and would pass these keys to the algorithm."""
+    path = Path(path or resources.files("train") / "hyperparams" / "demos.yml")
+    table = yaml.safe_load(path.read_text()) or {}
+    unknown = sorted(set(table) - set(ALGOS))
+    if unknown:
+        raise ConfigError(f"{path.name}: unknown algorithm(s) {unknown}; allowed: {', '.join(ALGOS)}")
+    return dict((table.get(algo) or {}).get(env_id) or {})
+
+
+def resolve(algo: str, env_id: str, overrides: dict[str, Any] | None = None, path: Path | None = None,
+            demos: bool = False) -> dict:
+    """The hyperparameters of ``algo`` for ``env_id``: file entry, then (``demos``) the entry of
+    :func:`demo_hyperparams`, then overrides, all keys checked."""
     path = path or hyperparams_path(algo)
     table = yaml.safe_load(Path(path).read_text()) or {}
     if env_id not in table:
         raise ConfigError(f"{path.name}: no entry for {env_id!r}; entries: {', '.join(k for k in table if k != 'default')}")
     cfg = dict(table[env_id])
+    if demos:
+        cfg.update(demo_hyperparams(algo, env_id))
     cfg.update(overrides or {})
     allowed = RUNNER_KEYS | ALGO_KEYS[algo]
     unknown = sorted(set(cfg) - allowed)

@@ -33,25 +33,30 @@ def cell_budget(algo: str, env_id: str, budget: str) -> int:
     return min(full, SMALL_BUDGET[algo]) if budget == "small" else full
 
 
-def run_dir(runs: Path, env_id: str, variant: str, seed: int, steps: int) -> Path:
-    """The run folder of a cell: ``{variant}_s{seed}``, with ``_n{steps}`` unless the small budget."""
+def run_dir(runs: Path, env_id: str, variant: str, seed: int, steps: int, demos: str | None = None) -> Path:
+    """The run folder of a cell: ``{variant}_s{seed}``, with ``_n{steps}`` unless the small budget,
+    and ``_{dataset name}`` for a demonstration dataset (``eva/handrail-dart-v0`` ->
+    ``_handrail-dart-v0``; folders from before the suffix hold no dataset name)."""
     small = steps == SMALL_BUDGET[VARIANTS[variant][0]]
-    return runs / env_id / (f"{variant}_s{seed}" if small else f"{variant}_s{seed}_n{steps}")
+    name = f"{variant}_s{seed}" if small else f"{variant}_s{seed}_n{steps}"
+    return runs / env_id / (name + (f"_{demos.rsplit('/', 1)[-1]}" if demos else ""))
 
 
 def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos: str | None) -> dict:
     from train.run import RunSpec, train
 
     algo, _ = VARIANTS[variant]
-    out = run_dir(runs, env_id, variant, seed, steps)
+    out = run_dir(runs, env_id, variant, seed, steps, demos)
     cfg_path = out / "config.yml"
-    if cfg_path.exists() and yaml.safe_load(cfg_path.read_text()).get("timesteps") == steps:
+    done = yaml.safe_load(cfg_path.read_text()) if cfg_path.exists() else {}
+    if done.get("timesteps") == steps and done.get("demos") == demos:
         print(f"reusing {out}")
     else:
         train(RunSpec(algo, env_id, steps, seed, out, demos, eval_freq=max(steps // 20, 1), eval_episodes=10))
     cfg = yaml.safe_load(cfg_path.read_text())
     rows = json.loads((out / "evaluations.json").read_text())
-    return {"env": env_id, "variant": variant, "seed": seed, "timesteps": steps, "wall_time_s": cfg["wall_time_s"],
+    return {"env": env_id, "variant": variant, "seed": seed, "timesteps": steps, "demos": demos,
+            "wall_time_s": cfg["wall_time_s"],
             "final_success": rows[-1]["success_rate"], "best_success": max(r["success_rate"] for r in rows),
             "curve": [(r["timesteps"], r["success_rate"]) for r in rows], "run": str(out)}
 
@@ -64,11 +69,12 @@ def draw(env_id: str, cells: list[dict], out: Path) -> Path:
     import numpy as np
 
     fig, ax = plt.subplots(figsize=(6, 3.6))
-    for variant, budget in sorted({(c["variant"], c["timesteps"]) for c in cells}):
-        mine = [c for c in cells if c["variant"] == variant and c["timesteps"] == budget]
+    for variant, demos, budget in sorted({(c["variant"], c.get("demos") or "", c["timesteps"]) for c in cells}):
+        mine = [c for c in cells if c["variant"] == variant and (c.get("demos") or "") == demos and c["timesteps"] == budget]
         steps = np.array([s for s, _ in mine[0]["curve"]])
         ys = np.array([[v for _, v in c["curve"]][: len(steps)] for c in mine if len(c["curve"]) >= len(steps)])
-        ax.plot(steps, ys.mean(0), label=f"{variant}, {budget:,} steps ({len(ys)} seed{'s' if len(ys) > 1 else ''})")
+        label = f"{variant}{f' ({demos})' if demos else ''}, {budget:,} steps ({len(ys)} seed{'s' if len(ys) > 1 else ''})"
+        ax.plot(steps, ys.mean(0), label=label)
         ax.fill_between(steps, ys.min(0), ys.max(0), alpha=0.2)
     ax.set(xlabel="env steps", ylabel="evaluation success rate", ylim=(-0.05, 1.05), title=env_id)
     ax.legend(fontsize=8)
@@ -81,14 +87,14 @@ def draw(env_id: str, cells: list[dict], out: Path) -> Path:
 
 def write_table(cells: list[dict], skipped: list[str], out: Path, commands: list[str]) -> None:
     made = " then ".join(f"`{c}`" for c in commands)
-    lines = [f"Made by {made}.", "", "| env | variant | budget (steps) | seeds | wall time per run (s) | "
-             "final success (mean) | best success (mean) |", "|---|---|---|---|---|---|---|"]
+    lines = [f"Made by {made}.", "", "| env | variant | demos | budget (steps) | seeds | wall time per run (s) | "
+             "final success (mean) | best success (mean) |", "|---|---|---|---|---|---|---|---|"]
     groups: dict = {}
-    for c in sorted(cells, key=lambda c: (c["env"], c["variant"], c["timesteps"], c["seed"])):
-        groups.setdefault((c["env"], c["variant"], c["timesteps"]), []).append(c)
-    for (env, variant, _), cs in groups.items():
+    for c in sorted(cells, key=lambda c: (c["env"], c["variant"], c.get("demos") or "", c["timesteps"], c["seed"])):
+        groups.setdefault((c["env"], c["variant"], c.get("demos"), c["timesteps"]), []).append(c)
+    for (env, variant, demos, _), cs in groups.items():
         mean = lambda k: sum(c[k] for c in cs) / len(cs)  # noqa: E731
-        lines.append(f"| {env} | {variant} | {cs[0]['timesteps']:,} | {', '.join(str(c['seed']) for c in cs)} | "
+        lines.append(f"| {env} | {variant} | {demos or '-'} | {cs[0]['timesteps']:,} | {', '.join(str(c['seed']) for c in cs)} | "
                      f"{mean('wall_time_s'):.0f} | {mean('final_success'):.2f} | {mean('best_success'):.2f} |")
     if skipped:
         lines += ["", "Skipped: " + "; ".join(skipped)]
@@ -129,7 +135,11 @@ def main(argv=None) -> int:
     commands = []
     if previous.exists():
         old = json.loads(previous.read_text())
-        key = lambda c: (c["env"], c["variant"], c["seed"], c["timesteps"])  # noqa: E731
+        for c in old["cells"]:
+            if "demos" not in c:  # a cell from before the table named its dataset: its run folder's config does
+                cfg = Path(c["run"]) / "config.yml"
+                c["demos"] = yaml.safe_load(cfg.read_text()).get("demos") if cfg.exists() else None
+        key = lambda c: (c["env"], c["variant"], c.get("demos"), c["seed"], c["timesteps"])  # noqa: E731
         fresh = {key(c) for c in cells}
         cells = [c for c in old["cells"] if key(c) not in fresh] + cells
         skipped = [s for s in old.get("skipped", []) if not any(s.startswith(f"{c['env']} {c['variant']} ") for c in cells)] + \

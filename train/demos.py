@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 
 
 @dataclass
@@ -43,6 +44,25 @@ def load_transitions(dataset_id: str) -> Transitions:
     if not parts["obs"]:
         raise ValueError(f"--demos {dataset_id!r}: the dataset has no episodes")
     return Transitions(**{k: np.concatenate(v) for k, v in parts.items()})
+
+
+class FrozenRunningMeanStd(RunningMeanStd):
+    """Observation statistics that no longer move: VecNormalize's ``update`` is a no-op.
+
+    A policy cloned on normalized demonstrations is a function of the normalized observation;
+    when RL then updates the running statistics with its own rollouts, the same state maps to
+    another input and the clone's behaviour shifts under it even at learning rate 0 (measured on
+    EvaHandrail-v0: success 1.0 after BC, 0.0 after 2048 env steps at learning rate 0).
+    """
+
+    @classmethod
+    def of(cls, rms: RunningMeanStd) -> "FrozenRunningMeanStd":
+        out = cls(shape=rms.mean.shape)
+        out.mean, out.var, out.count = rms.mean.copy(), rms.var.copy(), rms.count
+        return out
+
+    def update(self, arr: np.ndarray) -> None:
+        return None
 
 
 class DemoReplayBuffer(ReplayBuffer):

@@ -80,7 +80,7 @@ def train(spec: RunSpec) -> Path:
     if spec.env_id not in gym.registry:
         ids = sorted(k for k in gym.registry if k.startswith("Eva"))
         raise ValueError(f"env: unknown id {spec.env_id!r}; eva_gym ids: {', '.join(ids)}")
-    cfg = resolve(spec.algo, spec.env_id, spec.overrides)
+    cfg = resolve(spec.algo, spec.env_id, spec.overrides, demos=bool(spec.demos))
     timesteps = int(spec.timesteps if spec.timesteps is not None else cfg["n_timesteps"])
     if timesteps < 1:
         raise ValueError(f"timesteps: expected >= 1, got {timesteps}")
@@ -121,6 +121,10 @@ def train(spec: RunSpec) -> Path:
                                     batch_size=int(cfg.get("bc_batch_size", 256)),
                                     lr=float(cfg.get("bc_learning_rate", 1e-3)), vecnormalize=vecnorm, seed=spec.seed)
         (out / "bc_losses.json").write_text(json.dumps(bc_losses))
+        if vecnorm is not None and cfg.get("bc_freeze_obs_normalization", False):
+            from train.demos import FrozenRunningMeanStd
+
+            vecnorm.obs_rms = FrozenRunningMeanStd.of(vecnorm.obs_rms)
 
     eval_freq = int(spec.eval_freq or max(timesteps // 10, 1))
     seeds = [EVAL_SEED_BASE + spec.seed * 1000 + i for i in range(spec.eval_episodes)]
