@@ -87,6 +87,13 @@ def test_train_save_reload_evaluate(tmp_path, algo, env_id, steps, extra):
     assert s["episodes"] == 2 and 0.0 <= s["success_rate"] <= 1.0
     assert np.isfinite(s["return_mean"]) and np.isfinite(s["final_position_error_m"])
     assert json.loads((out / "evaluation.json").read_text())["episodes"] == 2
+    if env_id == "EvaHandrail-v0":
+        # the crawl starts alike on every seed: one episode twice, unless the start is kicked
+        a, b = s["per_episode"]
+        assert a["episode_return"] == b["episode_return"] and a["steps"] == b["steps"]
+        k = evaluate_run(out, episodes=2, start_kick=(0.01, 0.01))
+        assert k["per_episode"][0]["episode_return"] != k["per_episode"][1]["episode_return"]
+        assert json.loads((out / "evaluation_kicked.json").read_text())["start_kick"] == [0.01, 0.01]
 
 
 def test_cli_refuses_bad_input(tmp_path):

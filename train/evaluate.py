@@ -1,6 +1,11 @@
 """Evaluate a saved run: success rate, return, final position and yaw errors, grasp counts.
 
-    python -m train.evaluate RUN_DIR [--episodes 20] [--video]
+    python -m train.evaluate RUN_DIR [--episodes 20] [--video] [--start-kick [V W]]
+
+``--start-kick``: every episode starts with a random torso twist (uniform within +/- V m/s and
++/- W rad/s per axis, default 0.01 and 0.01, the demonstrations' start perturbation), drawn from
+its seed; the crawl tasks otherwise start identically on every seed, so a deterministic policy's
+episodes there are one episode repeated.
 """
 from __future__ import annotations
 
@@ -8,25 +13,34 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m train.evaluate", description=__doc__.splitlines()[0])
     p.add_argument("run_dir", type=Path)
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--video", action="store_true", help="also write RUN_DIR/rollout.mp4 (gif without ffmpeg)")
+    p.add_argument("--start-kick", nargs="*", type=float, default=None, metavar="V W",
+                   help="random start twist within +/- V m/s, +/- W rad/s (default 0.01 0.01); writes evaluation_kicked.json")
     args = p.parse_args(argv)
+    kick = None
+    if args.start_kick is not None:
+        if len(args.start_kick) not in (0, 2) or any(not np.isfinite(x) or x < 0 for x in args.start_kick):
+            p.error(f"--start-kick: expected nothing or two finite numbers >= 0 (V m/s, W rad/s), got {args.start_kick}")
+        kick = tuple(args.start_kick) if args.start_kick else (0.01, 0.01)
     from train.run import evaluate_run
 
     try:
-        s = evaluate_run(args.run_dir, args.episodes, args.video)
+        s = evaluate_run(args.run_dir, args.episodes, args.video, start_kick=kick)
     except FileNotFoundError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    print(f"{s['algo']} on {s['env_id']}: {s['episodes']} episodes, success {s['success_rate']:.0%}, "
+    print(f"{s['algo']} on {s['env_id']}{f' (start kick {kick[0]} m/s, {kick[1]} rad/s)' if kick else ''}: {s['episodes']} episodes, success {s['success_rate']:.0%}, "
           f"return {s['return_mean']:.2f} +/- {s['return_std']:.2f}, final position error "
           f"{s['final_position_error_m']:.3f} m, yaw error {s['final_yaw_error_rad']:.3f} rad, "
           f"grasps L/R {s['grasps_left']:.1f}/{s['grasps_right']:.1f}, failures {s['failures'] or 'none'}")
-    print(f"wrote {args.run_dir}/evaluation.json")
+    print(f"wrote {args.run_dir}/{'evaluation_kicked.json' if kick else 'evaluation.json'}")
     return 0
 
 

@@ -33,10 +33,20 @@ class Episode:
 
 
 def run_episodes(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seeds: Sequence[int],
-                 env_kwargs: dict | None = None, video_path: Path | None = None) -> list[Episode]:
-    """Roll ``policy(obs) -> action`` once per seed (its own env), deterministically; per episode."""
+                 env_kwargs: dict | None = None, video_path: Path | None = None,
+                 start_kick: tuple[float, float] | None = None) -> list[Episode]:
+    """Roll ``policy(obs) -> action`` once per seed (its own env), deterministically; per episode.
+
+    ``start_kick`` (v m/s, w rad/s): start every episode with a random torso twist of at most
+    that much (:class:`baselines.perturb.StartKick`, drawn from the reset seed). The crawl tasks
+    start the same way on every seed unless asked otherwise, so without it a deterministic
+    policy's episodes on EvaHandrail-v0 are one episode repeated."""
     render = video_path is not None
     env = gym.make(env_id, **(env_kwargs or {}), **({"render_mode": "rgb_array"} if render else {}))
+    if start_kick is not None:
+        from baselines.perturb import StartKick
+
+        env = StartKick(env, v_mps=start_kick[0], w_radps=start_kick[1])
     s = env.unwrapped.observation_structure
     frames = []
     out = []

@@ -208,15 +208,19 @@ def load_run(run_dir: Path) -> tuple[Any, Any, dict]:
     return model, vecnorm, cfg
 
 
-def evaluate_run(run_dir: Path, episodes: int = 20, video: bool = False, seed_base: int = EVAL_SEED_BASE + 500_000) -> dict:
-    """Evaluate a saved run on fresh seeds; writes evaluation.json (and a video) into the run."""
+def evaluate_run(run_dir: Path, episodes: int = 20, video: bool = False, seed_base: int = EVAL_SEED_BASE + 500_000,
+                 start_kick: tuple[float, float] | None = None) -> dict:
+    """Evaluate a saved run on fresh seeds; writes evaluation.json (evaluation_kicked.json with
+    ``start_kick``, see :func:`train.evaluation.run_episodes`) and a video on request into the run."""
     model, vecnorm, cfg = load_run(run_dir)
     seeds = [seed_base + i for i in range(episodes)]
     eps = run_episodes(sb3_policy(model, vecnorm), cfg["env_id"], seeds, cfg.get("env_kwargs", {}),
-                       video_path=(Path(run_dir) / "rollout.mp4") if video else None)
+                       video_path=(Path(run_dir) / "rollout.mp4") if video else None, start_kick=start_kick)
     summary = summarize(eps)
-    summary.update({"run": str(run_dir), "algo": cfg["algo"], "env_id": cfg["env_id"], "seeds": seeds})
-    (Path(run_dir) / "evaluation.json").write_text(json.dumps(summary, indent=1, default=float))
+    summary.update({"run": str(run_dir), "algo": cfg["algo"], "env_id": cfg["env_id"], "seeds": seeds,
+                    "start_kick": list(start_kick) if start_kick else None})
+    name = "evaluation_kicked.json" if start_kick else "evaluation.json"
+    (Path(run_dir) / name).write_text(json.dumps(summary, indent=1, default=float))
     return summary
 
 
