@@ -242,3 +242,39 @@ def test_curves_table_keeps_budgets_apart_and_merges(tmp_path, monkeypatch):
     assert f"| EvaReach-v0 | ppo_bc | eva/a-v0 | {small:,} | 0 |" in md and "| 0.30 | 0.30 |" in md
     assert f"| EvaReach-v0 | ppo_bc | eva/b-v0 | {small:,} | 0 |" in md and "| 0.80 | 0.80 |" in md
     assert (runs / "EvaReach-v0" / "ppo_bc_s0_b-v0").is_dir()
+
+
+def test_finetune_callbacks_freeze_the_actor_then_pull_it_to_the_demos():
+    import torch as th
+    from stable_baselines3 import PPO, SAC
+
+    from train.demos import Transitions, _ppo_policy_parts, make_finetune_callbacks
+
+    env = gym.make("EvaReach-v0")
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(512, env.observation_space.shape[0]))
+    demos = Transitions(obs, np.full((512, 8), 0.5, np.float32), np.zeros(512, np.float32), obs, np.zeros(512, np.float32))
+
+    def nll(model):
+        with th.no_grad():
+            _, lp, _ = model.policy.evaluate_actions(th.as_tensor(obs, dtype=th.float32),
+                                                     th.as_tensor(demos.actions))
+        return float(-lp.mean())
+
+    def run(**kw):
+        model = PPO("MlpPolicy", env, n_steps=64, batch_size=64, n_epochs=1, seed=0, device="cpu")
+        actor, critic = _ppo_policy_parts(model.policy)
+        a0, c0 = [p.detach().clone() for p in actor], [p.detach().clone() for p in critic]
+        before = nll(model)
+        model.learn(192, callback=make_finetune_callbacks(model, demos, **kw))
+        moved = lambda ps, ref: max(float((p - q).abs().max()) for p, q in zip(ps, ref))  # noqa: E731
+        return moved(actor, a0), moved(critic, c0), before, nll(model)
+
+    a, c, _, _ = run(critic_warmup_steps=10_000)
+    assert a == 0.0 and c > 0.0  # warm-up: only the critic learns
+    _, _, before, plain = run()
+    _, _, _, pulled = run(interleave_batches=100, interleave_weight=1.0)
+    assert pulled < plain - 0.5 and pulled < before  # the BC minibatches between updates fit the demos
+    with pytest.raises(ValueError, match="PPO only"):
+        make_finetune_callbacks(SAC("MlpPolicy", env, device="cpu"), demos, critic_warmup_steps=10)
+    env.close()

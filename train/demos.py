@@ -139,3 +139,75 @@ def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int
         losses.append(total / len(perm))
     policy.set_training_mode(False)
     return losses
+
+
+def _ppo_policy_parts(policy):
+    """(actor parameters, critic parameters) of an SB3 ActorCriticPolicy (shared extractor: neither)."""
+    actor = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
+    if isinstance(getattr(policy, "log_std", None), th.nn.Parameter):
+        actor.append(policy.log_std)
+    critic = list(policy.mlp_extractor.value_net.parameters()) + list(policy.value_net.parameters())
+    return actor, critic
+
+
+def make_finetune_callbacks(model, demos: Transitions, vecnormalize=None, critic_warmup_steps: int = 0,
+                            interleave_batches: int = 0, interleave_weight: float = 1.0,
+                            batch_size: int = 256, seed: int = 0) -> list:
+    """Callbacks that keep a behaviour-cloned PPO policy from being wiped out by its first updates.
+
+    - ``critic_warmup_steps``: the actor's parameters are frozen for that many env steps, so PPO
+      fits the value function to the clone's returns before any advantage moves the clone (an
+      untrained critic's advantages are noise).
+    - ``interleave_batches``: after every PPO update, that many minibatches of the BC loss
+      (``interleave_weight`` x the demonstrations' negative log-likelihood) with PPO's own optimizer:
+      the demonstrations keep pulling while RL explores (as DAPG's demonstration term does).
+    """
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    if not isinstance(model, PPO):
+        raise ValueError("bc_critic_warmup_steps / bc_interleave_batches: PPO only (SAC keeps its demos in the replay buffer)")
+    actor, _ = _ppo_policy_parts(model.policy)
+    out = []
+
+    class CriticWarmup(BaseCallback):
+        def _on_training_start(self) -> None:
+            for p in actor:
+                p.requires_grad_(False)
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= critic_warmup_steps and not actor[0].requires_grad:
+                for p in actor:
+                    p.requires_grad_(True)
+            return True
+
+    class Interleave(BaseCallback):
+        def _on_training_start(self) -> None:
+            self._gen = th.Generator().manual_seed(seed + 1)
+            self._act = th.as_tensor(np.clip(demos.actions, -1 + 1e-4, 1 - 1e-4), dtype=th.float32)
+
+        def _on_rollout_start(self) -> None:
+            if self.num_timesteps == 0 or not actor[0].requires_grad:
+                return
+            obs = demos.obs if vecnormalize is None else vecnormalize.normalize_obs(demos.obs)
+            obs_t = th.as_tensor(obs, dtype=th.float32)
+            policy = self.model.policy
+            policy.set_training_mode(True)
+            for _ in range(interleave_batches):
+                idx = th.randint(len(obs_t), (batch_size,), generator=self._gen)
+                _, log_prob, _ = policy.evaluate_actions(obs_t[idx], self._act[idx])
+                loss = -interleave_weight * log_prob.mean()
+                policy.optimizer.zero_grad()
+                loss.backward()
+                th.nn.utils.clip_grad_norm_(policy.parameters(), self.model.max_grad_norm)
+                policy.optimizer.step()
+            policy.set_training_mode(False)
+
+        def _on_step(self) -> bool:
+            return True
+
+    if critic_warmup_steps > 0:
+        out.append(CriticWarmup())
+    if interleave_batches > 0:
+        out.append(Interleave())
+    return out

@@ -125,6 +125,14 @@ def train(spec: RunSpec) -> Path:
             from train.demos import FrozenRunningMeanStd
 
             vecnorm.obs_rms = FrozenRunningMeanStd.of(vecnorm.obs_rms)
+    finetune = []
+    if demos is not None and (cfg.get("bc_critic_warmup_steps") or cfg.get("bc_interleave_batches")):
+        from train.demos import make_finetune_callbacks
+
+        finetune = make_finetune_callbacks(model, demos, vecnorm, int(cfg.get("bc_critic_warmup_steps", 0)),
+                                           int(cfg.get("bc_interleave_batches", 0)),
+                                           float(cfg.get("bc_interleave_weight", 1.0)),
+                                           int(cfg.get("bc_batch_size", 256)), spec.seed)
 
     eval_freq = int(spec.eval_freq or max(timesteps // 10, 1))
     seeds = [EVAL_SEED_BASE + spec.seed * 1000 + i for i in range(spec.eval_episodes)]
@@ -146,7 +154,7 @@ def train(spec: RunSpec) -> Path:
 
     t_start = time.perf_counter()
     evaluate(0)
-    model.learn(total_timesteps=timesteps, callback=PeriodicEval(), progress_bar=spec.progress_bar)
+    model.learn(total_timesteps=timesteps, callback=[PeriodicEval(), *finetune], progress_bar=spec.progress_bar)
     if not rows or rows[-1]["timesteps"] != model.num_timesteps:
         evaluate(model.num_timesteps)
     wall = time.perf_counter() - t_start
