@@ -22,6 +22,7 @@ def test_demo_hyperparams_apply_only_with_demos_and_under_overrides():
     bc = resolve("ppo", "EvaHandrail-v0", demos=True)
     assert plain["learning_rate"] == pytest.approx(3e-4) and "bc_epochs" not in plain
     assert bc["learning_rate"] == pytest.approx(3e-5) and bc["bc_epochs"] == 40 and bc["bc_freeze_obs_normalization"] is True
+    assert bc["bc_interleave_batches"] == 10
     assert resolve("ppo", "EvaHandrail-v0", {"learning_rate": 1e-4}, demos=True)["learning_rate"] == pytest.approx(1e-4)
     assert resolve("ppo", "EvaReach-v0", demos=True) == resolve("ppo", "EvaReach-v0")  # no entry: unchanged
     assert resolve("sac", "EvaHandrail-v0", demos=True) == resolve("sac", "EvaHandrail-v0")
@@ -223,15 +224,15 @@ def test_curves_table_keeps_budgets_apart_and_merges(tmp_path, monkeypatch):
     got = sorted((c["timesteps"], c["seed"], c["final_success"]) for c in table["cells"])
     assert got == [(small, 0, 0.4), (small, 1, 0.6), (1_000_000, 0, 0.9)]
     md = (out / "table.md").read_text()
-    assert f"| EvaReach-v0 | ppo | - | {small:,} | 0, 1 | {small / 1000:.0f} | 0.50 | 0.50 |" in md
-    assert "| EvaReach-v0 | ppo | - | 1,000,000 | 0 | 1000 | 0.90 | 0.90 |" in md
+    assert f"| EvaReach-v0 | ppo | - | {small:,} | 0, 1 | {small / 1000:.0f} | 0.50 | 0.50 | - |" in md
+    assert "| EvaReach-v0 | ppo | - | 1,000,000 | 0 | 1000 | 0.90 | 0.90 | - |" in md
     assert len(table["commands"]) == 2 and (out / "curves_EvaReach-v0.png").stat().st_size > 0
     # --timesteps: a budget of its own, its own run folder and cell
     fake_run("ppo", 0, 300_000, 0.7)
     assert curves.main(base + ["--seeds", "0", "--timesteps", "300000"]) == 0
     table = json.loads((out / "table.json").read_text())
     assert sorted(c["timesteps"] for c in table["cells"]) == [small, small, 300_000, 1_000_000]
-    assert "| EvaReach-v0 | ppo | - | 300,000 | 0 | 300 | 0.70 | 0.70 |" in (out / "table.md").read_text()
+    assert "| EvaReach-v0 | ppo | - | 300,000 | 0 | 300 | 0.70 | 0.70 | - |" in (out / "table.md").read_text()
     # demonstration datasets: one folder and one cell each, named in the table
     fake_run("ppo_bc", 0, small, 0.3, "eva/a-v0")
     fake_run("ppo_bc", 0, small, 0.8, "eva/b-v0")
@@ -242,6 +243,13 @@ def test_curves_table_keeps_budgets_apart_and_merges(tmp_path, monkeypatch):
     assert f"| EvaReach-v0 | ppo_bc | eva/a-v0 | {small:,} | 0 |" in md and "| 0.30 | 0.30 |" in md
     assert f"| EvaReach-v0 | ppo_bc | eva/b-v0 | {small:,} | 0 |" in md and "| 0.80 | 0.80 |" in md
     assert (runs / "EvaReach-v0" / "ppo_bc_s0_b-v0").is_dir()
+    # --kicked N: the final model's kicked-start evaluation (reused when it has N episodes)
+    (runs / "EvaReach-v0" / "ppo_bc_s0_b-v0" / "evaluation_kicked.json").write_text(
+        json.dumps({"episodes": 4, "start_kick": list(curves.KICK), "success_rate": 0.75}))
+    assert curves.main(bc + ["--demos", "EvaReach-v0=eva/b-v0", "--kicked", "4"]) == 0
+    md = (out / "table.md").read_text()
+    assert f"| EvaReach-v0 | ppo_bc | eva/b-v0 | {small:,} | 0 | {small / 1000:.0f} | 0.80 | 0.80 | 0.75 (4 episodes) |" in md
+    assert f"| EvaReach-v0 | ppo_bc | eva/a-v0 | {small:,} | 0 | {small / 1000:.0f} | 0.30 | 0.30 | - |" in md
 
 
 def test_finetune_callbacks_freeze_the_actor_then_pull_it_to_the_demos():

@@ -1,7 +1,7 @@
 """Learning curves: success rate against env steps for SAC, PPO, SAC+demos and PPO+BC, per task.
 
     python -m train.curves [--budget small|full] [--timesteps N] [--envs ID ...] [--variants sac ppo sac_demos ppo_bc]
-                           [--seeds 0 1 2] [--demos ID=DATASET ...] [--runs runs/curves] [--out results/rl]
+                           [--seeds 0 1 2] [--demos ID=DATASET ...] [--kicked N] [--runs runs/curves] [--out results/rl]
 
 Each (env, variant, seed, budget) is one ``python -m train`` run in ``RUNS/{env}/{variant}_s{seed}``
 (``..._n{steps}`` for a budget other than the small one; an existing finished run is reused, not
@@ -10,6 +10,10 @@ retrained). The script then draws ``OUT/curves_{env}.png``
 budget, the seeds, the wall time, the final and best evaluation success rates. Variants with
 demonstrations need a Minari dataset per env (``--demos EvaReach-v0=eva/reach-expert-v0``); a cell
 without one is listed as skipped, never silently dropped.
+
+``--kicked N`` also evaluates each cell's final model on N episodes whose start is kicked (a
+seeded random torso twist, ``train.evaluate --start-kick``): the crawl tasks start alike on every
+seed, so their periodic evaluation is one episode repeated and its success rate is 0 or 1.
 """
 from __future__ import annotations
 
@@ -42,8 +46,12 @@ def run_dir(runs: Path, env_id: str, variant: str, seed: int, steps: int, demos:
     return runs / env_id / (name + (f"_{demos.rsplit('/', 1)[-1]}" if demos else ""))
 
 
-def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos: str | None) -> dict:
-    from train.run import RunSpec, train
+KICK = (0.01, 0.01)
+"""--kicked: the start twist bound (m/s, rad/s), the demonstrations' StartKick."""
+
+
+def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos: str | None, kicked: int = 0) -> dict:
+    from train.run import RunSpec, evaluate_run, train
 
     algo, _ = VARIANTS[variant]
     out = run_dir(runs, env_id, variant, seed, steps, demos)
@@ -55,9 +63,17 @@ def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos
         train(RunSpec(algo, env_id, steps, seed, out, demos, eval_freq=max(steps // 20, 1), eval_episodes=10))
     cfg = yaml.safe_load(cfg_path.read_text())
     rows = json.loads((out / "evaluations.json").read_text())
+    kicked_success = None
+    if kicked:
+        done = out / "evaluation_kicked.json"
+        prev = json.loads(done.read_text()) if done.exists() else {}
+        if prev.get("episodes") != kicked or prev.get("start_kick") != list(KICK):
+            prev = evaluate_run(out, kicked, start_kick=KICK)
+        kicked_success = prev["success_rate"]
     return {"env": env_id, "variant": variant, "seed": seed, "timesteps": steps, "demos": demos,
             "wall_time_s": cfg["wall_time_s"],
             "final_success": rows[-1]["success_rate"], "best_success": max(r["success_rate"] for r in rows),
+            "kicked_episodes": kicked or None, "kicked_success": kicked_success,
             "curve": [(r["timesteps"], r["success_rate"]) for r in rows], "run": str(out)}
 
 
@@ -88,18 +104,25 @@ def draw(env_id: str, cells: list[dict], out: Path) -> Path:
 def write_table(cells: list[dict], skipped: list[str], out: Path, commands: list[str]) -> None:
     made = " then ".join(f"`{c}`" for c in commands)
     lines = [f"Made by {made}.", "", "| env | variant | demos | budget (steps) | seeds | wall time per run (s) | "
-             "final success (mean) | best success (mean) |", "|---|---|---|---|---|---|---|---|"]
+             "final success (mean) | best success (mean) | final success, kicked starts (mean) |",
+             "|---|---|---|---|---|---|---|---|---|"]
     groups: dict = {}
     for c in sorted(cells, key=lambda c: (c["env"], c["variant"], c.get("demos") or "", c["timesteps"], c["seed"])):
         groups.setdefault((c["env"], c["variant"], c.get("demos"), c["timesteps"]), []).append(c)
     for (env, variant, demos, _), cs in groups.items():
         mean = lambda k: sum(c[k] for c in cs) / len(cs)  # noqa: E731
+        kicked = [c for c in cs if c.get("kicked_success") is not None]
+        kick = (f"{sum(c['kicked_success'] for c in kicked) / len(kicked):.2f} ({kicked[0]['kicked_episodes']} episodes"
+                f"{'' if len(kicked) == len(cs) else f', {len(kicked)} of the seeds'})") if kicked else "-"
         lines.append(f"| {env} | {variant} | {demos or '-'} | {cs[0]['timesteps']:,} | {', '.join(str(c['seed']) for c in cs)} | "
-                     f"{mean('wall_time_s'):.0f} | {mean('final_success'):.2f} | {mean('best_success'):.2f} |")
+                     f"{mean('wall_time_s'):.0f} | {mean('final_success'):.2f} | {mean('best_success'):.2f} | {kick} |")
     if skipped:
         lines += ["", "Skipped: " + "; ".join(skipped)]
     lines += ["", "Success: 10 deterministic evaluation episodes on seeds kept apart from training, "
-              "every 1/20 of the budget; final = at the end of the budget, best = best evaluation."]
+              "every 1/20 of the budget; final = at the end of the budget, best = best evaluation. On the crawl "
+              "tasks every seed starts alike, so those 10 episodes are one episode repeated; kicked starts: the final "
+              f"model on episodes that start with a seeded random torso twist (up to {KICK[0]} m/s, {KICK[1]} rad/s "
+              "per axis, `--kicked N`)."]
     (out / "table.md").write_text("\n".join(lines) + "\n")
     (out / "table.json").write_text(json.dumps({"cells": cells, "skipped": skipped, "commands": commands}, indent=1))
 
@@ -113,11 +136,15 @@ def main(argv=None) -> int:
     p.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS))
     p.add_argument("--seeds", nargs="*", type=int, default=[0, 1, 2])
     p.add_argument("--demos", nargs="*", default=[], metavar="ENV_ID=DATASET")
+    p.add_argument("--kicked", type=int, default=0, metavar="N",
+                   help="also evaluate each final model on N kicked-start episodes (a table column)")
     p.add_argument("--runs", type=Path, default=Path("runs/curves"))
     p.add_argument("--out", type=Path, default=Path("results/rl"))
     args = p.parse_args(argv)
     if args.timesteps is not None and args.timesteps < 1:
         p.error(f"--timesteps: expected an integer >= 1, got {args.timesteps}")
+    if args.kicked < 0:
+        p.error(f"--kicked: expected an integer >= 0, got {args.kicked}")
     demos = dict(item.split("=", 1) for item in args.demos)
     args.out.mkdir(parents=True, exist_ok=True)
     cells, skipped = [], []
@@ -129,7 +156,8 @@ def main(argv=None) -> int:
                 continue
             steps = args.timesteps or cell_budget(algo, env_id, args.budget)
             for seed in args.seeds:
-                cells.append(run_cell(env_id, variant, seed, steps, args.runs, demos.get(env_id) if needs_demos else None))
+                cells.append(run_cell(env_id, variant, seed, steps, args.runs, demos.get(env_id) if needs_demos else None,
+                                      args.kicked))
     # Merge with the cells of earlier invocations (same out folder), newest wins per (env, variant, seed, budget).
     previous = args.out / "table.json"
     commands = []
