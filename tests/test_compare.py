@@ -170,3 +170,29 @@ def test_compare_rejects_bad_arguments(capsys):
     assert "--tasks" in capsys.readouterr().err
     assert main(["--timesteps", "sac:100"]) == 2
     assert "ALGO=N" in capsys.readouterr().err
+
+
+def test_compare_ppo_bc_needs_a_dataset_and_trains_from_it(tmp_path, monkeypatch, capsys):
+    from train.compare import main
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    assert main(["--tasks", "EvaHandrail-v0", "--algos", "ppo_bc", "--demos", "EvaHandrail-v0=eva/nothing-v0"]) == 2
+    err = capsys.readouterr().err
+    assert "no such local Minari dataset" in err and "--action-noise" in err
+    assert main(["--tasks", "EvaMultiHandrail-v0", "--algos", "ppo_bc"]) == 2
+    assert "no --demos dataset for EvaMultiHandrail-v0" in capsys.readouterr().err
+    assert main(["--demos", "EvaReach-v0=eva/x-v0"]) == 2
+    assert "not a task" in capsys.readouterr().err
+
+    from baselines.demos import collect
+
+    collect("EvaHandrail-v0", 1, "eva/test-dart-v0", seed=0, action_noise=0.03)
+    out = tmp_path / "cmp"
+    assert main(["--tasks", "EvaHandrail-v0", "--seeds", "0", "--algos", "ppo_bc", "--timesteps", "ppo_bc=256",
+                 "--demos", "EvaHandrail-v0=eva/test-dart-v0", "--runs", str(tmp_path / "runs"), "--out", str(out)]) == 0
+    text = (out / "report.md").read_text()
+    assert "PPO+BC" in text and "behaviour-cloned on `eva/test-dart-v0` first" in text
+    rows = json.loads((out / "metrics.json").read_text())["rows"]
+    assert sorted(r["policy"] for r in rows) == ["expert", "plan", "ppo_bc"]
+    cfg = (tmp_path / "runs" / "small" / "EvaHandrail-v0" / "ppo_bc_s0" / "config.yml").read_text()
+    assert "demos: eva/test-dart-v0" in cfg and "bc_interleave_batches: 10" in cfg

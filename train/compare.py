@@ -1,8 +1,8 @@
 """The main job: learned and planned grasp sequences on the same tasks and seeds, and the report.
 
-    python -m train.compare [--budget small|full] [--tasks ID ...] [--seeds 0 1 2] [--algos sac ppo]
-                            [--timesteps ALGO=N ...] [--train-seed 0] [--runs runs/compare]
-                            [--out results/compare]
+    python -m train.compare [--budget small|full] [--tasks ID ...] [--seeds 0 1 2] [--algos sac ppo [ppo_bc]]
+                            [--demos ID=DATASET ...] [--timesteps ALGO=N ...] [--train-seed 0]
+                            [--runs runs/compare] [--out results/compare]
 
 Per task: the plan (``results/planner/<scenario>/plan.npz`` when present, else solved), the
 executed expert (:class:`baselines.expert.PlanExpert` with the task's tuned parameters), and per
@@ -13,7 +13,13 @@ are evaluated on the same reset seeds with the same start perturbation
 and 0.01 rad/s). Writes ``OUT/report.md``, ``OUT/metrics.json``, ``OUT/metrics.csv`` and per task
 ``OUT/timelines_<task>.png`` and ``OUT/paths_<task>.png``.
 
-Budgets: ``small`` trains SAC for 8,000 and PPO for 40,000 env steps (minutes on 2 cores: a smoke
+``ppo_bc`` (opt-in): PPO behaviour-cloned on a task's Minari dataset first, then fine-tuned
+(``train/hyperparams/demos.yml``); ``--demos`` names the dataset per task (default
+``EvaHandrail-v0=eva/handrail-dart-v0``, made by ``python -m baselines.demos --env EvaHandrail-v0
+--episodes 250 --action-noise 0.03 --out eva/handrail-dart-v0``); a task without one is refused
+before anything runs.
+
+Budgets: ``small`` trains SAC for 8,000 and PPO (and PPO+BC) for 40,000 env steps (minutes on 2 cores: a smoke
 test of the pipeline, not a trained agent); ``full`` uses each algorithm's ``n_timesteps`` from
 train/hyperparams (the benchmark budgets).
 """
@@ -34,11 +40,16 @@ from eva_gym.scenario import HANDS
 
 TASKS = {"EvaHandrail-v0": "along_rail", "EvaMultiHandrail-v0": "multi_rail"}
 """Crawl tasks and their built-in scenarios (baselines.rollout.ENV_SCENARIO)."""
-SMALL_STEPS = {"sac": 8_000, "ppo": 40_000}
+ALGOS = {"sac": "sac", "ppo": "ppo", "ppo_bc": "ppo"}
+"""--algos: agent name -> the algorithm it trains (ppo_bc: PPO from demonstrations)."""
+AGENT_NAMES = {"sac": "SAC", "ppo": "PPO", "ppo_bc": "PPO+BC"}
+DEFAULT_DEMOS = {"EvaHandrail-v0": "eva/handrail-dart-v0"}
+"""--demos default: the dataset ppo_bc learns from per task."""
+SMALL_STEPS = {"sac": 8_000, "ppo": 40_000, "ppo_bc": 40_000}
 """--budget small: env steps per agent."""
 KICK = {"v_mps": 0.01, "w_radps": 0.01}
 """Start perturbation of every evaluated episode (baselines.perturb.StartKick)."""
-POLICY_COLORS = {"plan": "k", "expert": "tab:blue", "sac": "tab:orange", "ppo": "tab:green"}
+POLICY_COLORS = {"plan": "k", "expert": "tab:blue", "sac": "tab:orange", "ppo": "tab:green", "ppo_bc": "tab:purple"}
 SUMMARY_COLS = [("env success", "success", "rate"), ("at goal at end", "at_goal", "rate"),
                 ("time to goal (s)", "time_to_goal_s", ".2f"), ("final error (mm)", "final_position_error_mm", ".1f"),
                 ("final yaw error (rad)", "final_yaw_error_rad", ".3f"), ("grasps L/R", ("grasps_left", "grasps_right"), ".1f"),
@@ -77,24 +88,26 @@ def agent_steps(algo: str, env_id: str, budget: str, overrides: dict) -> int:
         return SMALL_STEPS[algo]
     from train.config import resolve
 
-    return int(resolve(algo, env_id)["n_timesteps"])
+    return int(resolve(ALGOS[algo], env_id, demos=algo == "ppo_bc")["n_timesteps"])
 
 
-def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path) -> dict:
-    """Train the agent, or reuse a finished run with the same steps; returns its facts and policy."""
+def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path, demos: str | None = None) -> dict:
+    """Train the agent (from ``demos`` for ppo_bc), or reuse a finished run with the same steps
+    and dataset; returns its facts and policy."""
     from train.evaluation import sb3_policy
     from train.run import RunSpec, load_run, train
 
     cfg_path = run_dir / "config.yml"
-    reused = cfg_path.exists() and yaml.safe_load(cfg_path.read_text()).get("timesteps") == steps
+    done = yaml.safe_load(cfg_path.read_text()) if cfg_path.exists() else {}
+    reused = done.get("timesteps") == steps and done.get("demos") == demos
     if not reused:
         small = steps <= 50_000
         # periodic evaluation is the learning curve; a small run only needs its start and end points
-        train(RunSpec(algo, env_id, steps, seed, run_dir, eval_freq=steps if small else max(steps // 10, 1),
+        train(RunSpec(ALGOS[algo], env_id, steps, seed, run_dir, demos, eval_freq=steps if small else max(steps // 10, 1),
                       eval_episodes=2 if small else 10, progress_bar=False))
     model, vecnorm, cfg = load_run(run_dir)
     act = sb3_policy(model, vecnorm)
-    return {"algo": algo, "steps": steps, "seed": seed, "run": str(run_dir), "reused": bool(reused),
+    return {"algo": algo, "steps": steps, "seed": seed, "run": str(run_dir), "reused": bool(reused), "demos": demos,
             "train_wall_time_s": float(cfg["wall_time_s"]), "policy": lambda obs, info: act(obs)}
 
 
@@ -108,7 +121,7 @@ def _derived(row: dict) -> dict:
 
 
 def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, steps_over: dict, train_seed: int,
-                  runs: Path) -> dict:
+                  runs: Path, demos: dict | None = None) -> dict:
     """Plan, expert and agents on one task: metric rows, sequences and paths per policy and seed."""
     import gymnasium as gym
 
@@ -134,7 +147,8 @@ def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, 
     agents = {}
     for algo in algos:
         steps = agent_steps(algo, env_id, budget, steps_over)
-        agents[algo] = get_agent(algo, env_id, steps, train_seed, runs / budget / env_id / f"{algo}_s{train_seed}")
+        agents[algo] = get_agent(algo, env_id, steps, train_seed, runs / budget / env_id / f"{algo}_s{train_seed}",
+                                 (demos or {}).get(env_id) if algo == "ppo_bc" else None)
 
     env = StartKick(gym.make(env_id), **KICK)
     eval_wall = {}
@@ -306,19 +320,19 @@ def headline(results: dict, algos: list[str]) -> list[str]:
         fails = lambda p: sorted({r["failure"] for r in by[p] if r["failure"]})  # noqa: E731
         res_of = lambda p: (f"{succ(p, 'at_goal')}/{n} ({succ(p)}/{n}; {_fmt(_mean(by[p], 'final_position_error_mm'), '.0f')} mm"  # noqa: E731
                             + (f"; failures: {', '.join(fails(p))}" if fails(p) else "") + ")")
-        steps = ", ".join(f"{a.upper()} {res['facts']['agents'][a]['steps']:,} steps" for a in algos)
+        steps = ", ".join(f"{AGENT_NAMES[a]} {res['facts']['agents'][a]['steps']:,} steps" for a in algos)
         parts1.append(f"on {env_id} the executed expert ended within 3 cm and 0.05 rad of the goal on {res_of('expert')}, "
-                      + ", ".join(f"{a.upper()} on {res_of(a)}" for a in algos) + f" after {steps}")
+                      + ", ".join(f"{AGENT_NAMES[a]} on {res_of(a)}" for a in algos) + f" after {steps}")
         iou = lambda p: 0.5 * (_mean(by[p], "iou_left") + _mean(by[p], "iou_right"))  # noqa: E731
         g = lambda p: _mean(by[p], "grasps_left") + _mean(by[p], "grasps_right")  # noqa: E731
         parts2.append(f"on {env_id} the plan makes {g('plan'):.0f} new grasps (both hands); the expert "
                       f"{g('expert'):.1f} with timeline IoU {_fmt(iou('expert'), '.2f')} against the plan, "
-                      + ", ".join(f"{a.upper()} {g(a):.1f} (IoU {_fmt(iou(a), '.2f')})" for a in algos))
+                      + ", ".join(f"{AGENT_NAMES[a]} {g(a):.1f} (IoU {_fmt(iou(a), '.2f')})" for a in algos))
         ratio = lambda p: _mean(by[p], "eq9_force_N2s") / _mean(by["plan"], "eq9_force_N2s")  # noqa: E731
         parts3.append(f"on {env_id} the executed expert's Eq. 9 force term is {_fmt(ratio('expert'), '.3g')}x the plan's "
                       f"(peak rail force {_fmt(_mean(by['expert'], 'peak_contact_force_N'), '.0f')} N against "
                       f"{_fmt(_mean(by['plan'], 'peak_contact_force_N'), '.0f')} N planned), the agents' "
-                      + ", ".join(f"{a.upper()} {_fmt(ratio(a), '.2g')}x" for a in algos))
+                      + ", ".join(f"{AGENT_NAMES[a]} {_fmt(ratio(a), '.2g')}x" for a in algos))
     out.append("Success (at goal at end, then in brackets env success, which also asks for rest, and the mean final "
                "error): " + "; ".join(parts1) + ".")
     out.append("Grasp sequences: " + "; ".join(parts2) + ".")
@@ -369,8 +383,9 @@ def write_report(out: Path, results: dict, seeds: list[int], algos: list[str], b
                  f"{'loaded from results/planner/' + f['scenario'] + '/plan.npz' if f['plan_cached'] else 'solved in this run'}"
                  f" ({f['plan_wall_s']:.1f} s).")
         for a, ag in f["agents"].items():
-            L.append(f"  - {a.upper()}: {ag['steps']:,} env steps, train seed {ag['seed']}, `{ag['run']}` "
-                     f"({'reused' if ag['reused'] else 'trained in this run'}; training wall time {ag['train_wall_time_s']:.0f} s).")
+            L.append(f"  - {AGENT_NAMES[a]}: {ag['steps']:,} env steps, train seed {ag['seed']}, `{ag['run']}` "
+                     + (f"(behaviour-cloned on `{ag['demos']}` first) " if ag.get("demos") else "")
+                     + f"({'reused' if ag['reused'] else 'trained in this run'}; training wall time {ag['train_wall_time_s']:.0f} s).")
     L += ["", "## Headline", "", *headline(results, algos), "", "## Summary (means over seeds)", ""]
     for env_id, res in results.items():
         L += [f"### {env_id}", "", *summary_table(res["rows"], policies), ""]
@@ -405,12 +420,27 @@ def _jsonable(x):
     return x
 
 
+def check_demos(tasks: list[str], demos: dict) -> None:
+    """ppo_bc needs a local Minari dataset for every task: refuse before any physics runs."""
+    import minari
+
+    local = set(minari.list_local_datasets())
+    for t in tasks:
+        if t not in demos:
+            raise ValueError(f"--algos ppo_bc: no --demos dataset for {t} (give {t}=DATASET, or leave ppo_bc out)")
+        if demos[t] not in local:
+            raise ValueError(f"--demos {t}={demos[t]}: no such local Minari dataset; make it with `python -m baselines.demos "
+                             f"--env {t} --episodes 250 --action-noise 0.03 --out {demos[t]}` (local: {sorted(local)})")
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m train.compare", description=__doc__.splitlines()[0])
     p.add_argument("--budget", choices=("small", "full"), default="small")
     p.add_argument("--tasks", nargs="*", default=list(TASKS), help=f"task ids, of {list(TASKS)}")
     p.add_argument("--seeds", nargs="*", type=int, default=[0, 1, 2], help="evaluation reset seeds")
-    p.add_argument("--algos", nargs="*", default=["sac", "ppo"], choices=["sac", "ppo"])
+    p.add_argument("--algos", nargs="*", default=["sac", "ppo"], choices=list(ALGOS))
+    p.add_argument("--demos", nargs="*", default=[], metavar="ID=DATASET",
+                   help=f"ppo_bc's Minari dataset per task (default {DEFAULT_DEMOS})")
     p.add_argument("--timesteps", nargs="*", default=[], metavar="ALGO=N", help="override the budget's steps per agent")
     p.add_argument("--train-seed", type=int, default=0)
     p.add_argument("--runs", type=Path, default=Path("runs/compare"))
@@ -423,8 +453,18 @@ def main(argv=None) -> int:
         if not args.seeds:
             raise ValueError("--seeds: expected at least one seed")
         if not args.algos:
-            raise ValueError("--algos: expected one or more of ['sac', 'ppo']")
+            raise ValueError(f"--algos: expected one or more of {list(ALGOS)}")
         steps_over = parse_steps(args.timesteps, args.algos)
+        demos = dict(DEFAULT_DEMOS)
+        for it in args.demos:
+            if "=" not in it:
+                raise ValueError(f"--demos: expected ID=DATASET (e.g. EvaHandrail-v0=eva/handrail-dart-v0), got {it!r}")
+            k, v = it.split("=", 1)
+            if k not in TASKS:
+                raise ValueError(f"--demos: {k!r} is not a task; tasks: {list(TASKS)}")
+            demos[k] = v
+        if "ppo_bc" in args.algos:
+            check_demos(args.tasks, demos)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -435,7 +475,7 @@ def main(argv=None) -> int:
     results = {}
     for env_id in args.tasks:
         print(f"[compare] {env_id}", flush=True)
-        res = evaluate_task(env_id, args.seeds, args.algos, args.budget, steps_over, args.train_seed, args.runs)
+        res = evaluate_task(env_id, args.seeds, args.algos, args.budget, steps_over, args.train_seed, args.runs, demos)
         draw_timelines(env_id, res, args.seeds[0], policies, args.out)
         draw_paths(env_id, res, args.seeds, policies, args.out)
         results[env_id] = res
