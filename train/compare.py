@@ -384,8 +384,8 @@ def write_report(out: Path, results: dict, seeds: list[int], algos: list[str], b
                  f" ({f['plan_wall_s']:.1f} s).")
         for a, ag in f["agents"].items():
             L.append(f"  - {AGENT_NAMES[a]}: {ag['steps']:,} env steps, train seed {ag['seed']}, `{ag['run']}` "
-                     + (f"(behaviour-cloned on `{ag['demos']}` first) " if ag.get("demos") else "")
-                     + f"({'reused' if ag['reused'] else 'trained in this run'}; training wall time {ag['train_wall_time_s']:.0f} s).")
+                     + "(" + (f"behaviour-cloned on `{ag['demos']}` first; " if ag.get("demos") else "")
+                     + f"{'reused' if ag['reused'] else 'trained in this run'}; training wall time {ag['train_wall_time_s']:.0f} s).")
     L += ["", "## Headline", "", *headline(results, algos), "", "## Summary (means over seeds)", ""]
     for env_id, res in results.items():
         L += [f"### {env_id}", "", *summary_table(res["rows"], policies), ""]
