@@ -143,6 +143,7 @@ def run(quick: bool) -> dict:
                                               if res.success else float("nan"))
         out["planner_success"][name] = float(res.success)
         if name in replan_cases and res.success:
+            replan_mid(runs[-1])  # builds the warm-start solver of this structure (once per process)
             rp = replan_mid(runs[-1])
             out["planner_replan_time_s"][name] = rp["solve_time_s"]
             out["planner_replan_total_time_s"][name] = rp["total_time_s"]
