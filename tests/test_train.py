@@ -275,7 +275,7 @@ def test_finetune_callbacks_freeze_the_actor_then_pull_it_to_the_demos():
         a0, c0 = [p.detach().clone() for p in actor], [p.detach().clone() for p in critic]
         before = nll(model)
         model.learn(192, callback=make_finetune_callbacks(model, demos, **kw))
-        moved = lambda ps, ref: max(float((p - q).abs().max()) for p, q in zip(ps, ref))  # noqa: E731
+        moved = lambda ps, ref: max(float((p.detach() - q).abs().max()) for p, q in zip(ps, ref))  # noqa: E731
         return moved(actor, a0), moved(critic, c0), before, nll(model)
 
     a, c, _, _ = run(critic_warmup_steps=10_000)
