@@ -159,6 +159,15 @@ def test_behaviour_cloning_from_minari_beats_random(tmp_path, reach_demos, algo)
     assert cloned >= random + 0.5, (cloned, random)
 
 
+def test_bc_settings_without_demos_or_for_sac_are_refused(tmp_path):
+    with pytest.raises(ConfigError, match="bc_epochs: behaviour-cloning settings need --demos"):
+        train(RunSpec("ppo", "EvaReach-v0", 10, out=tmp_path / "a", overrides={"bc_epochs": 5}, progress_bar=False))
+    with pytest.raises(ConfigError, match="bc_interleave_batches: PPO only"):
+        train(RunSpec("sac", "EvaReach-v0", 10, out=tmp_path / "b", demos="eva/nothing-v0",
+                      overrides={"bc_interleave_batches": 5}, progress_bar=False))
+    assert not (tmp_path / "a" / "model.zip").exists() and not (tmp_path / "b" / "model.zip").exists()
+
+
 def test_missing_demo_dataset_fails_before_training(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such local Minari dataset"):
         train(RunSpec("sac", "EvaReach-v0", 10, out=tmp_path / "r", demos="eva/nothing-v0", progress_bar=False))

@@ -21,7 +21,7 @@ import numpy as np
 import yaml
 
 import eva_gym  # noqa: F401
-from train.config import ALGO_KEYS, ALGOS, policy_kwargs, resolve
+from train.config import ALGO_KEYS, ALGOS, ConfigError, policy_kwargs, resolve
 from train.evaluation import EVAL_SEED_BASE, run_episodes, sb3_policy, summarize
 
 
@@ -81,6 +81,12 @@ def train(spec: RunSpec) -> Path:
         ids = sorted(k for k in gym.registry if k.startswith("Eva"))
         raise ValueError(f"env: unknown id {spec.env_id!r}; eva_gym ids: {', '.join(ids)}")
     cfg = resolve(spec.algo, spec.env_id, spec.overrides, demos=bool(spec.demos))
+    bc_keys = sorted(k for k in cfg if k.startswith("bc_"))
+    if bc_keys and not spec.demos:
+        raise ConfigError(f"{', '.join(bc_keys)}: behaviour-cloning settings need --demos DATASET")
+    ppo_only = [k for k in ("bc_critic_warmup_steps", "bc_interleave_batches") if cfg.get(k)]
+    if ppo_only and spec.algo != "ppo":
+        raise ConfigError(f"{', '.join(ppo_only)}: PPO only (SAC keeps its demonstrations in the replay buffer)")
     timesteps = int(spec.timesteps if spec.timesteps is not None else cfg["n_timesteps"])
     if timesteps < 1:
         raise ValueError(f"timesteps: expected >= 1, got {timesteps}")
