@@ -15,9 +15,12 @@
 # - bc_interleave_batches 10 (10 demonstration minibatches after every PPO update): success at
 #   every evaluation to 150k steps, and 20/20 kicked starts at 150k (the clone alone: 3/20;
 #   a 50k-step critic warm-up instead: 8/20; both: success at every evaluation too).
+#
+# EvaMultiHandrail-v0 takes the same settings (eva/multihandrail-dart-v0: results/rl/table.md).
 ppo:
-  EvaHandrail-v0:
+  EvaHandrail-v0: &crawl
     bc_epochs: 40
     bc_freeze_obs_normalization: true
     learning_rate: !!float 3e-5
     bc_interleave_batches: 10
+  EvaMultiHandrail-v0: *crawl
