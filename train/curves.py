@@ -65,8 +65,8 @@ def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos
     rows = json.loads((out / "evaluations.json").read_text())
     kicked_success = None
     if kicked:
-        done = out / "evaluation_kicked.json"
-        prev = json.loads(done.read_text()) if done.exists() else {}
+        kicked_json = out / "evaluation_kicked.json"
+        prev = json.loads(kicked_json.read_text()) if kicked_json.exists() else {}
         if prev.get("episodes") != kicked or prev.get("start_kick") != list(KICK):
             prev = evaluate_run(out, kicked, start_kick=KICK)
         kicked_success = prev["success_rate"]
