@@ -29,7 +29,7 @@ import numpy as np
 import eva_gym  # noqa: F401
 from eva_gym.scenario import HANDS
 
-from .perturb import ActionNoise, StartKick
+from .perturb import START_KICK, ActionNoise, StartKick, _check
 from .rollout import ENV_SCENARIO, expert_params, load_plan
 from .expert import PlanExpert
 from .reach import ReachExpert
@@ -64,15 +64,13 @@ def _make_callback():
     return EvaStepData
 
 
-def make_env(env_id: str, kick_v_mps: float = 0.01, kick_w_radps: float = 0.01, action_noise: float = 0.0,
+def make_env(env_id: str, kick_v_mps: float = START_KICK[0], kick_w_radps: float = START_KICK[1], action_noise: float = 0.0,
              **kw) -> gym.Env:
     """The demo env: gym.make(env_id) with a StartKick, and an ActionNoise when ``action_noise`` > 0
     (both in env.spec, so Minari can recreate them)."""
     if env_id not in DEFAULT_IDS:
         raise ValueError(f"env: expected one of {sorted(DEFAULT_IDS)}, got {env_id!r}")
-    if isinstance(action_noise, bool) or not isinstance(action_noise, (int, float)) or not np.isfinite(action_noise) \
-            or action_noise < 0:
-        raise ValueError(f"action_noise: expected a finite number >= 0, got {action_noise!r}")
+    _check("action_noise", action_noise)
     env = StartKick(gym.make(env_id, **kw), v_mps=kick_v_mps, w_radps=kick_w_radps)
     return ActionNoise(env, sigma=action_noise) if action_noise > 0 else env
 

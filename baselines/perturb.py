@@ -21,6 +21,11 @@ import mujoco
 import numpy as np
 
 
+START_KICK = (0.01, 0.01)
+"""The default :class:`StartKick` bound (m/s, rad/s): the demonstrations', the expert
+benchmark's and the kicked evaluations'."""
+
+
 def _check(name, v, lo=0.0):
     if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v) or v < lo:
         raise ValueError(f"{name}: expected a finite number >= {lo}, got {v!r}")
@@ -72,7 +77,7 @@ class TorsoPush(gym.Wrapper, gym.utils.RecordConstructorArgs):
 class StartKick(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """At reset, add a random torso twist: linear within +/- v_mps (m/s), angular +/- w_radps (rad/s)."""
 
-    def __init__(self, env, v_mps: float = 0.01, w_radps: float = 0.01):
+    def __init__(self, env, v_mps: float = START_KICK[0], w_radps: float = START_KICK[1]):
         gym.utils.RecordConstructorArgs.__init__(self, v_mps=v_mps, w_radps=w_radps)
         gym.Wrapper.__init__(self, env)
         _check("v_mps", v_mps)

@@ -36,6 +36,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from baselines.perturb import START_KICK
+
 from eva_gym.scenario import HANDS
 
 TASKS = {"EvaHandrail-v0": "along_rail", "EvaMultiHandrail-v0": "multi_rail"}
@@ -47,7 +49,7 @@ DEFAULT_DEMOS = {"EvaHandrail-v0": "eva/handrail-dart-v0"}
 """--demos default: the dataset ppo_bc learns from per task."""
 SMALL_STEPS = {"sac": 8_000, "ppo": 40_000, "ppo_bc": 40_000}
 """--budget small: env steps per agent."""
-KICK = {"v_mps": 0.01, "w_radps": 0.01}
+KICK = dict(zip(("v_mps", "w_radps"), START_KICK))
 """Start perturbation of every evaluated episode (baselines.perturb.StartKick)."""
 POLICY_COLORS = {"plan": "k", "expert": "tab:blue", "sac": "tab:orange", "ppo": "tab:green", "ppo_bc": "tab:purple"}
 SUMMARY_COLS = [("env success", "success", "rate"), ("at goal at end", "at_goal", "rate"),

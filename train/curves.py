@@ -24,6 +24,8 @@ from pathlib import Path
 
 import yaml
 
+from baselines.perturb import START_KICK
+
 VARIANTS = {"sac": ("sac", False), "ppo": ("ppo", False), "sac_demos": ("sac", True), "ppo_bc": ("ppo", True)}
 ENVS = ("EvaReach-v0", "EvaHandrail-v0", "EvaMultiHandrail-v0")
 SMALL_BUDGET = {"sac": 20_000, "ppo": 100_000}
@@ -46,7 +48,7 @@ def run_dir(runs: Path, env_id: str, variant: str, seed: int, steps: int, demos:
     return runs / env_id / (name + (f"_{demos.rsplit('/', 1)[-1]}" if demos else ""))
 
 
-KICK = (0.01, 0.01)
+KICK = START_KICK
 """--kicked: the start twist bound (m/s, rad/s), the demonstrations' StartKick."""
 
 

@@ -24,11 +24,13 @@ def main(argv=None) -> int:
     p.add_argument("--start-kick", nargs="*", type=float, default=None, metavar="V W",
                    help="random start twist within +/- V m/s, +/- W rad/s (default 0.01 0.01); writes evaluation_kicked.json")
     args = p.parse_args(argv)
+    from baselines.perturb import START_KICK
+
     kick = None
     if args.start_kick is not None:
         if len(args.start_kick) not in (0, 2) or any(not np.isfinite(x) or x < 0 for x in args.start_kick):
             p.error(f"--start-kick: expected nothing or two finite numbers >= 0 (V m/s, W rad/s), got {args.start_kick}")
-        kick = tuple(args.start_kick) if args.start_kick else (0.01, 0.01)
+        kick = tuple(args.start_kick) if args.start_kick else START_KICK
     from train.run import evaluate_run
 
     try:
