@@ -13,9 +13,9 @@ a fixed-shape subset of the infos (``INFO_KEYS``). Datasets go to ``MINARI_DATAS
 (:class:`baselines.perturb.ActionNoise`, also in the env spec) and records the clean one: DART
 data, the expert correcting drift it did not cause, for behaviour cloning. Cloned on clean demos
 only, a policy leaves the demonstrated states within a few grasps and never sees how to recover
-(results/rl/README.md has the numbers).
+(results/rl/table.md has the numbers).
 
-    python -m baselines.demos --env EvaHandrail-v0 --episodes 200 --action-noise 0.03 --out eva/handrail-dart-v0
+    python -m baselines.demos --env EvaHandrail-v0 --episodes 250 --action-noise 0.03 --out eva/handrail-dart-v0
 """
 from __future__ import annotations
 
