@@ -1,6 +1,10 @@
 # SAC hyperparameters per env id (rl-baselines3-zoo format). SAC does one gradient step per
 # `train_freq` env steps by default; on 2 cores that is ~70 env steps/s, so these train every
 # 4 steps with 2 gradient steps (about 2x faster per env step at similar sample efficiency).
+# Budgets (n_timesteps) on the crawl tasks are equal wall time, not equal steps: one SAC
+# gradient step (batch 256, 256x256 actor and twin critics) takes ~14 ms on a core of the
+# project's 2-core machines, so SAC runs at ~90-135 env steps/s against PPO's ~770, and
+# 200k SAC steps (~25-40 min) cost what PPO's 1M do; 1M SAC steps would be ~3 h per task.
 EvaReach-v0:
   n_timesteps: !!float 5e4
   policy: MlpPolicy
@@ -18,7 +22,7 @@ EvaReach-v0:
   policy_kwargs: "dict(net_arch=[64, 64])"
 
 EvaHandrail-v0: &handrail
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 2e5
   policy: MlpPolicy
   n_envs: 1
   normalize: false
