@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -170,6 +171,14 @@ def test_compare_rejects_bad_arguments(capsys):
     assert "--tasks" in capsys.readouterr().err
     assert main(["--timesteps", "sac:100"]) == 2
     assert "ALGO=N" in capsys.readouterr().err
+
+
+def test_compare_quickstart_does_not_write_over_the_full_report():
+    from train.compare import parse_args
+
+    assert parse_args(["--budget", "full"]).out == Path("results/compare")
+    assert parse_args([]).out == parse_args(["--budget", "small"]).out == Path("results/compare/small")
+    assert parse_args(["--out", "x"]).out == Path("x")
 
 
 def test_compare_ppo_bc_needs_a_dataset_and_trains_from_it(tmp_path, monkeypatch, capsys):

@@ -2,7 +2,7 @@
 
     python -m train.compare [--budget small|full] [--tasks ID ...] [--seeds 0 1 2] [--algos sac ppo [ppo_bc]]
                             [--demos ID=DATASET ...] [--timesteps ALGO=N ...] [--train-seed 0]
-                            [--runs runs/compare] [--out results/compare]
+                            [--runs runs/compare] [--out DIR]
 
 Per task: the plan (``results/planner/<scenario>/plan.npz`` when present, else solved), the
 executed expert (:class:`baselines.expert.PlanExpert` with the task's tuned parameters), and per
@@ -10,7 +10,8 @@ algorithm one agent trained with ``train.run.train`` in ``RUNS/<budget>/<task>/<
 (a finished run with the same number of steps there is loaded, not retrained). Expert and agents
 are evaluated on the same reset seeds with the same start perturbation
 (:class:`baselines.perturb.StartKick`, the expert benchmark's: a random torso twist within 1 cm/s
-and 0.01 rad/s). Writes ``OUT/report.md``, ``OUT/metrics.json``, ``OUT/metrics.csv`` and per task
+and 0.01 rad/s). Writes (``OUT``: ``results/compare`` for ``--budget full``, whose report is the
+committed one; ``results/compare/small`` for ``small``) ``OUT/report.md``, ``OUT/metrics.json``, ``OUT/metrics.csv`` and per task
 ``OUT/timelines_<task>.png`` and ``OUT/paths_<task>.png``.
 
 ``ppo_bc`` (opt-in): PPO behaviour-cloned on a task's Minari dataset first, then fine-tuned
@@ -49,6 +50,13 @@ DEFAULT_DEMOS = {"EvaHandrail-v0": "eva/handrail-dart-v0"}
 """--demos default: the dataset ppo_bc learns from per task."""
 SMALL_STEPS = {"sac": 8_000, "ppo": 40_000, "ppo_bc": 40_000}
 """--budget small: env steps per agent."""
+BUDGET_NOTE = {"small": "a smoke test of the pipeline, not trained agents",
+               "full": "each algorithm's `n_timesteps` in train/hyperparams, the benchmark budgets, chosen as "
+                       "about equal training wall time per algorithm (the comment in sac.yml)"}
+"""What each budget means, for the report's setup (--timesteps overrides show in the command and the steps)."""
+DEFAULT_OUT = {"full": Path("results/compare"), "small": Path("results/compare/small")}
+"""--out default per budget: the committed report is the full run's; a quickstart (small) run
+writes beside it instead of over it."""
 KICK = dict(zip(("v_mps", "w_radps"), START_KICK))
 """Start perturbation of every evaluated episode (baselines.perturb.StartKick)."""
 POLICY_COLORS = {"plan": "k", "expert": "tab:blue", "sac": "tab:orange", "ppo": "tab:green", "ppo_bc": "tab:purple"}
@@ -375,7 +383,7 @@ def write_report(out: Path, results: dict, seeds: list[int], algos: list[str], b
     L = ["# Learned and planned grasp sequences", "",
          f"Made by `{command}` in {wall_s:.0f} s on {os.cpu_count()} CPU cores. Every number below is this run's "
          "(`metrics.json`, `metrics.csv`).", "", "## Setup", "",
-         f"- Budget `{budget}`; evaluation reset seeds {seeds}; every episode starts with "
+         f"- Budget `{budget}` ({BUDGET_NOTE[budget]}); evaluation reset seeds {seeds}; every episode starts with "
          f"`baselines.perturb.StartKick(v_mps={KICK['v_mps']}, w_radps={KICK['w_radps']})`; deterministic actions.",
          "- Plan: the paper's optimizer (`baselines.planner`); expert: `baselines.expert.PlanExpert` with "
          "`baselines.rollout.EXPERT_TUNING`."]
@@ -435,7 +443,8 @@ def check_demos(tasks: list[str], demos: dict) -> None:
                              f"--env {t} --episodes 250 --action-noise 0.03 --out {demos[t]}` (local: {sorted(local)})")
 
 
-def main(argv=None) -> int:
+def parse_args(argv=None) -> argparse.Namespace:
+    """The command line, with ``--out`` defaulting per budget (DEFAULT_OUT)."""
     p = argparse.ArgumentParser(prog="python -m train.compare", description=__doc__.splitlines()[0])
     p.add_argument("--budget", choices=("small", "full"), default="small")
     p.add_argument("--tasks", nargs="*", default=list(TASKS), help=f"task ids, of {list(TASKS)}")
@@ -446,8 +455,16 @@ def main(argv=None) -> int:
     p.add_argument("--timesteps", nargs="*", default=[], metavar="ALGO=N", help="override the budget's steps per agent")
     p.add_argument("--train-seed", type=int, default=0)
     p.add_argument("--runs", type=Path, default=Path("runs/compare"))
-    p.add_argument("--out", type=Path, default=Path("results/compare"))
+    p.add_argument("--out", type=Path, default=None,
+                   help=f"report folder (default: {DEFAULT_OUT['full']} for --budget full, {DEFAULT_OUT['small']} for small)")
     args = p.parse_args(argv)
+    if args.out is None:
+        args.out = DEFAULT_OUT[args.budget]
+    return args
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
     try:
         bad = [t for t in args.tasks if t not in TASKS]
         if bad or not args.tasks:
