@@ -201,6 +201,7 @@ def test_compare_ppo_bc_needs_a_dataset_and_trains_from_it(tmp_path, monkeypatch
                  "--demos", "EvaHandrail-v0=eva/test-dart-v0", "--runs", str(tmp_path / "runs"), "--out", str(out)]) == 0
     text = (out / "report.md").read_text()
     assert "PPO+BC" in text and "(behaviour-cloned on `eva/test-dart-v0` first; trained in this run" in text
+    assert "| PPO+BC | 0 |" in text and "| ppo_bc |" not in text  # tables name the agent as the text does
     rows = json.loads((out / "metrics.json").read_text())["rows"]
     assert sorted(r["policy"] for r in rows) == ["expert", "plan", "ppo_bc"]
     cfg = (tmp_path / "runs" / "small" / "EvaHandrail-v0" / "ppo_bc_s0" / "config.yml").read_text()

@@ -46,6 +46,14 @@ TASKS = {"EvaHandrail-v0": "along_rail", "EvaMultiHandrail-v0": "multi_rail"}
 ALGOS = {"sac": "sac", "ppo": "ppo", "ppo_bc": "ppo"}
 """--algos: agent name -> the algorithm it trains (ppo_bc: PPO from demonstrations)."""
 AGENT_NAMES = {"sac": "SAC", "ppo": "PPO", "ppo_bc": "PPO+BC"}
+"""How the report's text, tables and figures name each agent (metrics rows keep the --algos key)."""
+
+
+def shown(policy: str) -> str:
+    """A policy's name in the report: the agent's (AGENT_NAMES), else the key (plan, expert)."""
+    return AGENT_NAMES.get(policy, policy)
+
+
 DEFAULT_DEMOS = {"EvaHandrail-v0": "eva/handrail-dart-v0"}
 """--demos default: the dataset ppo_bc learns from per task."""
 SMALL_STEPS = {"sac": 8_000, "ppo": 40_000, "ppo_bc": 40_000}
@@ -216,7 +224,7 @@ def draw_timelines(env_id: str, res: dict, seed: int, policies: list[str], out: 
                         va="center", fontsize=6)
         if seq.duration_s < T - 1e-6:
             ax.plot([seq.duration_s] * 2, [y - 0.45, y + 0.45], "r-", lw=1.5)
-    ax.set_yticks(range(len(rows)), [f"{p} {h}" for p, h in reversed(rows)])
+    ax.set_yticks(range(len(rows)), [f"{shown(p)} {h}" for p, h in reversed(rows)])
     ax.set(xlim=(0, T), xlabel="t (s)", title=f"{env_id}: held intervals per hand (colour = rail, "
            f"label = rail and arc length s in m; red tick = episode end), seed {seed}")
     ax.title.set_fontsize(9)
@@ -255,7 +263,7 @@ def draw_paths(env_id: str, res: dict, seeds: list[int], policies: list[str], ou
             pts = []
             for k, s in enumerate(seeds):
                 xy = res["paths"][(p, s)]
-                ax.plot(xy[:, 0], xy[:, 1], "-", color=c, lw=1, alpha=0.8, label=p if k == 0 else None)
+                ax.plot(xy[:, 0], xy[:, 1], "-", color=c, lw=1, alpha=0.8, label=shown(p) if k == 0 else None)
                 pts += [(h, iv.point_W) for h in HANDS for iv in res["seqs"][(p, s)].intervals[h]]
         for h, q in pts:
             ax.plot(q[0], q[1], marks[h], color=c, ms=7 if p == "plan" else 5, mfc="none" if p == "plan" else c,
@@ -299,7 +307,7 @@ def summary_table(rows: list[dict], policies: list[str]) -> list[str]:
                 cells.append(" / ".join(_fmt(_mean(mine, k), f) for k in key))
             else:
                 cells.append(_fmt(_mean(mine, key), f))
-        lines.append(f"| {p} | " + " | ".join(cells) + " |")
+        lines.append(f"| {shown(p)} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -314,7 +322,7 @@ def per_seed_table(rows: list[dict]) -> list[str]:
         for c, f in cols:
             v = r.get(c)
             cells.append(str(v) if f is None else _fmt(float(v), f) if f != "d" else str(int(v)))
-        lines.append(f"| {r['policy']} | {r['seed']} | " + " | ".join(cells) + " |")
+        lines.append(f"| {shown(r['policy'])} | {r['seed']} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -330,19 +338,19 @@ def headline(results: dict, algos: list[str]) -> list[str]:
         fails = lambda p: sorted({r["failure"] for r in by[p] if r["failure"]})  # noqa: E731
         res_of = lambda p: (f"{succ(p, 'at_goal')}/{n} ({succ(p)}/{n}; {_fmt(_mean(by[p], 'final_position_error_mm'), '.0f')} mm"  # noqa: E731
                             + (f"; failures: {', '.join(fails(p))}" if fails(p) else "") + ")")
-        steps = ", ".join(f"{AGENT_NAMES[a]} {res['facts']['agents'][a]['steps']:,} steps" for a in algos)
+        steps = ", ".join(f"{shown(a)} {res['facts']['agents'][a]['steps']:,} steps" for a in algos)
         parts1.append(f"on {env_id} the executed expert ended within 3 cm and 0.05 rad of the goal on {res_of('expert')}, "
-                      + ", ".join(f"{AGENT_NAMES[a]} on {res_of(a)}" for a in algos) + f" after {steps}")
+                      + ", ".join(f"{shown(a)} on {res_of(a)}" for a in algos) + f" after {steps}")
         iou = lambda p: 0.5 * (_mean(by[p], "iou_left") + _mean(by[p], "iou_right"))  # noqa: E731
         g = lambda p: _mean(by[p], "grasps_left") + _mean(by[p], "grasps_right")  # noqa: E731
         parts2.append(f"on {env_id} the plan makes {g('plan'):.0f} new grasps (both hands); the expert "
                       f"{g('expert'):.1f} with timeline IoU {_fmt(iou('expert'), '.2f')} against the plan, "
-                      + ", ".join(f"{AGENT_NAMES[a]} {g(a):.1f} (IoU {_fmt(iou(a), '.2f')})" for a in algos))
+                      + ", ".join(f"{shown(a)} {g(a):.1f} (IoU {_fmt(iou(a), '.2f')})" for a in algos))
         ratio = lambda p: _mean(by[p], "eq9_force_N2s") / _mean(by["plan"], "eq9_force_N2s")  # noqa: E731
         parts3.append(f"on {env_id} the executed expert's Eq. 9 force term is {_fmt(ratio('expert'), '.3g')}x the plan's "
                       f"(peak rail force {_fmt(_mean(by['expert'], 'peak_contact_force_N'), '.0f')} N against "
                       f"{_fmt(_mean(by['plan'], 'peak_contact_force_N'), '.0f')} N planned), the agents' "
-                      + ", ".join(f"{AGENT_NAMES[a]} {_fmt(ratio(a), '.2g')}x" for a in algos))
+                      + ", ".join(f"{shown(a)} {_fmt(ratio(a), '.2g')}x" for a in algos))
     out.append("Success (at goal at end, then in brackets env success, which also asks for rest, and the mean final "
                "error): " + "; ".join(parts1) + ".")
     out.append("Grasp sequences: " + "; ".join(parts2) + ".")
@@ -393,7 +401,7 @@ def write_report(out: Path, results: dict, seeds: list[int], algos: list[str], b
                  f"{'loaded from results/planner/' + f['scenario'] + '/plan.npz' if f['plan_cached'] else 'solved in this run'}"
                  f" ({f['plan_wall_s']:.1f} s).")
         for a, ag in f["agents"].items():
-            L.append(f"  - {AGENT_NAMES[a]}: {ag['steps']:,} env steps, train seed {ag['seed']}, `{ag['run']}` "
+            L.append(f"  - {shown(a)}: {ag['steps']:,} env steps, train seed {ag['seed']}, `{ag['run']}` "
                      + "(" + (f"behaviour-cloned on `{ag['demos']}` first; " if ag.get("demos") else "")
                      + f"{'reused' if ag['reused'] else 'trained in this run'}; training wall time {ag['train_wall_time_s']:.0f} s).")
     L += ["", "## Headline", "", *headline(results, algos), "", "## Summary (means over seeds)", ""]
