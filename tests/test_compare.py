@@ -7,6 +7,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+import yaml
 
 import eva_gym  # noqa: F401
 from eva_gym.scenario import HANDS
@@ -162,6 +163,15 @@ def test_compare_end_to_end_reduced(tmp_path):
     assert main(["--tasks", "EvaHandrail-v0", "--seeds", "0", "--timesteps", "sac=200", "ppo=200",
                  "--runs", str(tmp_path / "runs"), "--out", str(out)]) == 0
     assert "reused" in (out / "report.md").read_text()
+    # ... but not one trained with other hyperparameters than today's YAML
+    cfg_path = tmp_path / "runs" / "small" / "EvaHandrail-v0" / "ppo_s0" / "config.yml"
+    cfg = yaml.safe_load(cfg_path.read_text())
+    cfg["hyperparams"]["learning_rate"] = 0.5
+    cfg_path.write_text(yaml.safe_dump(cfg))
+    assert main(["--tasks", "EvaHandrail-v0", "--seeds", "0", "--timesteps", "sac=200", "ppo=200",
+                 "--runs", str(tmp_path / "runs"), "--out", str(out)]) == 0
+    facts = json.loads((out / "metrics.json").read_text())["facts"]["EvaHandrail-v0"]["agents"]
+    assert facts["sac"]["reused"] and not facts["ppo"]["reused"]
 
 
 def test_compare_rejects_bad_arguments(capsys):

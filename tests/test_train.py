@@ -208,13 +208,17 @@ def test_curves_table_keeps_budgets_apart_and_merges(tmp_path, monkeypatch):
     import yaml
 
     from train import curves
+    from train.config import resolve
 
     runs, out = tmp_path / "runs", tmp_path / "out"
 
     def fake_run(variant, seed, steps, succ, demos=None):
         d = curves.run_dir(runs, "EvaReach-v0", variant, seed, steps, demos)
         d.mkdir(parents=True)
-        (d / "config.yml").write_text(yaml.safe_dump({"timesteps": steps, "wall_time_s": steps / 1000.0, "demos": demos}))
+        algo = curves.VARIANTS[variant][0]
+        (d / "config.yml").write_text(yaml.safe_dump({
+            "algo": algo, "env_id": "EvaReach-v0", "timesteps": steps, "wall_time_s": steps / 1000.0, "demos": demos,
+            "hyperparams": resolve(algo, "EvaReach-v0", demos=bool(demos))}))
         rows = [{"timesteps": steps // 2, "success_rate": succ / 2}, {"timesteps": steps, "success_rate": succ}]
         (d / "evaluations.json").write_text(json.dumps(rows))
 
@@ -295,3 +299,25 @@ def test_finetune_callbacks_freeze_the_actor_then_pull_it_to_the_demos():
     with pytest.raises(ValueError, match="PPO only"):
         make_finetune_callbacks(SAC("MlpPolicy", env, device="cpu"), demos, critic_warmup_steps=10)
     env.close()
+
+
+def test_a_finished_run_is_reused_only_under_todays_hyperparameters(tmp_path):
+    import yaml
+
+    from train.config import resolve
+    from train.run import is_finished_run
+
+    d = tmp_path / "run"
+    assert not is_finished_run(d, "ppo", "EvaReach-v0", 1000)  # nothing there
+    d.mkdir()
+    cfg = {"algo": "ppo", "env_id": "EvaReach-v0", "timesteps": 1000, "demos": None,
+           "hyperparams": resolve("ppo", "EvaReach-v0")}
+    (d / "config.yml").write_text(yaml.safe_dump(cfg))
+    assert is_finished_run(d, "ppo", "EvaReach-v0", 1000)
+    assert not is_finished_run(d, "ppo", "EvaReach-v0", 2000)
+    assert not is_finished_run(d, "sac", "EvaReach-v0", 1000)
+    assert not is_finished_run(d, "ppo", "EvaHandrail-v0", 1000)
+    assert not is_finished_run(d, "ppo", "EvaReach-v0", 1000, demos="eva/reach-expert-v0")
+    cfg["hyperparams"]["learning_rate"] = 0.5  # trained before a YAML change
+    (d / "config.yml").write_text(yaml.safe_dump(cfg))
+    assert not is_finished_run(d, "ppo", "EvaReach-v0", 1000)

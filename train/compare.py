@@ -35,7 +35,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from baselines.perturb import START_KICK
 
@@ -110,14 +109,12 @@ def agent_steps(algo: str, env_id: str, budget: str, overrides: dict) -> int:
 
 
 def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path, demos: str | None = None) -> dict:
-    """Train the agent (from ``demos`` for ppo_bc), or reuse a finished run with the same steps
-    and dataset; returns its facts and policy."""
+    """Train the agent (from ``demos`` for ppo_bc), or reuse a finished run with the same steps,
+    dataset and hyperparameters (today's train/hyperparams); returns its facts and policy."""
     from train.evaluation import sb3_policy
-    from train.run import RunSpec, load_run, train
+    from train.run import RunSpec, is_finished_run, load_run, train
 
-    cfg_path = run_dir / "config.yml"
-    done = yaml.safe_load(cfg_path.read_text()) if cfg_path.exists() else {}
-    reused = done.get("timesteps") == steps and done.get("demos") == demos
+    reused = is_finished_run(run_dir, ALGOS[algo], env_id, steps, demos)
     if not reused:
         small = steps <= 50_000
         # periodic evaluation is the learning curve; a small run only needs its start and end points

@@ -4,7 +4,8 @@
                            [--seeds 0 1 2] [--demos ID=DATASET ...] [--kicked N] [--runs runs/curves] [--out results/rl]
 
 Each (env, variant, seed, budget) is one ``python -m train`` run in ``RUNS/{env}/{variant}_s{seed}``
-(``..._n{steps}`` for a budget other than the small one; an existing finished run is reused, not
+(``..._n{steps}`` for a budget other than the small one; an existing finished run of the same
+spec and today's hyperparameters, :func:`train.run.is_finished_run`, is reused, not
 retrained). The script then draws ``OUT/curves_{env}.png``
 (mean and min-max band over seeds) and writes ``OUT/table.md`` and ``OUT/table.json``: per cell the
 budget, the seeds, the wall time, the final and best evaluation success rates. Variants with
@@ -53,13 +54,12 @@ KICK = START_KICK
 
 
 def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos: str | None, kicked: int = 0) -> dict:
-    from train.run import RunSpec, evaluate_run, train
+    from train.run import RunSpec, evaluate_run, is_finished_run, train
 
     algo, _ = VARIANTS[variant]
     out = run_dir(runs, env_id, variant, seed, steps, demos)
     cfg_path = out / "config.yml"
-    done = yaml.safe_load(cfg_path.read_text()) if cfg_path.exists() else {}
-    if done.get("timesteps") == steps and done.get("demos") == demos:
+    if is_finished_run(out, algo, env_id, steps, demos):
         print(f"reusing {out}")
     else:
         train(RunSpec(algo, env_id, steps, seed, out, demos, eval_freq=max(steps // 20, 1), eval_episodes=10))

@@ -202,6 +202,18 @@ def _write_curve(out: Path, rows: list[dict]) -> None:
     plt.close(fig)
 
 
+def is_finished_run(run_dir: Path, algo: str, env_id: str, timesteps: int, demos: str | None = None) -> bool:
+    """Whether ``run_dir`` holds a finished run of this spec, to reuse instead of retraining: the
+    same env steps and dataset, and the hyperparameters today's YAML resolves to (a run made
+    before a change of train/hyperparams is retrained, not passed off as today's)."""
+    cfg_path = Path(run_dir) / "config.yml"
+    if not cfg_path.exists():
+        return False
+    done = yaml.safe_load(cfg_path.read_text()) or {}
+    return (done.get("algo") == algo and done.get("env_id") == env_id and done.get("timesteps") == timesteps
+            and done.get("demos") == demos and done.get("hyperparams") == resolve(algo, env_id, demos=bool(demos)))
+
+
 def load_run(run_dir: Path) -> tuple[Any, Any, dict]:
     """(model, VecNormalize or None, config) of a saved run folder."""
     from stable_baselines3 import PPO, SAC
