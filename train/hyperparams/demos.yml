@@ -16,11 +16,19 @@
 #   every evaluation to 150k steps, and 20/20 kicked starts at 150k (the clone alone: 3/20;
 #   a 50k-step critic warm-up instead: 8/20; both: success at every evaluation too).
 #
-# EvaMultiHandrail-v0 takes the same settings (eva/multihandrail-dart-v0: results/rl/table.md).
+# EvaMultiHandrail-v0 PPO+BC, measured on seed 0 with eva/multihandrail-dart-v0 (the clone alone,
+# final error on the evaluation env): with the EvaHandrail settings (128x128 networks, 40 epochs)
+# 1.08 m, 120 epochs 0.66 m, 256x256 and 40 epochs 0.33 m, 256x256 and 120 epochs 0.030 m
+# (success). On the dataset's own states the 128x128 clone already matched the expert's grasp
+# switches to 1-2 steps; in closed loop its grasp output sat at 0.5-0.8 where the expert releases
+# (five switches per hand here, three on along_rail), so the first release came 130 steps late.
 ppo:
   EvaHandrail-v0: &crawl
     bc_epochs: 40
     bc_freeze_obs_normalization: true
     learning_rate: !!float 3e-5
     bc_interleave_batches: 10
-  EvaMultiHandrail-v0: *crawl
+  EvaMultiHandrail-v0:
+    <<: *crawl
+    bc_epochs: 120
+    policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-0.5)"
