@@ -321,3 +321,12 @@ def test_a_finished_run_is_reused_only_under_todays_hyperparameters(tmp_path):
     cfg["hyperparams"]["learning_rate"] = 0.5  # trained before a YAML change
     (d / "config.yml").write_text(yaml.safe_dump(cfg))
     assert not is_finished_run(d, "ppo", "EvaReach-v0", 1000)
+
+
+def test_curves_refuses_a_malformed_demos_argument(capsys):
+    from train import curves
+
+    for bad, says in (("eva/a-v0", "expected ID=DATASET"), ("EvaFoo-v0=eva/a-v0", "'EvaFoo-v0' is not a task")):
+        with pytest.raises(SystemExit) as e:
+            curves.main(["--demos", bad])
+        assert e.value.code == 2 and says in capsys.readouterr().err

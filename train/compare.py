@@ -7,7 +7,8 @@
 Per task: the plan (``results/planner/<scenario>/plan.npz`` when present, else solved), the
 executed expert (:class:`baselines.expert.PlanExpert` with the task's tuned parameters), and per
 algorithm one agent trained with ``train.run.train`` in ``RUNS/<budget>/<task>/<algo>_s<train_seed>``
-(a finished run with the same number of steps there is loaded, not retrained). Expert and agents
+(a finished run there with the same steps, dataset and today's hyperparameters,
+:func:`train.run.is_finished_run`, is loaded, not retrained). Expert and agents
 are evaluated on the same reset seeds with the same start perturbation
 (:class:`baselines.perturb.StartKick`, the expert benchmark's: a random torso twist within 1 cm/s
 and 0.01 rad/s). Writes (``OUT``: ``results/compare`` for ``--budget full``, whose report is the
@@ -469,6 +470,8 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def main(argv=None) -> int:
+    from train.config import parse_demos
+
     args = parse_args(argv)
     try:
         bad = [t for t in args.tasks if t not in TASKS]
@@ -479,14 +482,7 @@ def main(argv=None) -> int:
         if not args.algos:
             raise ValueError(f"--algos: expected one or more of {list(ALGOS)}")
         steps_over = parse_steps(args.timesteps, args.algos)
-        demos = dict(DEFAULT_DEMOS)
-        for it in args.demos:
-            if "=" not in it:
-                raise ValueError(f"--demos: expected ID=DATASET (e.g. EvaHandrail-v0=eva/handrail-dart-v0), got {it!r}")
-            k, v = it.split("=", 1)
-            if k not in TASKS:
-                raise ValueError(f"--demos: {k!r} is not a task; tasks: {list(TASKS)}")
-            demos[k] = v
+        demos = {**DEFAULT_DEMOS, **parse_demos(args.demos, TASKS)}
         if "ppo_bc" in args.algos:
             check_demos(args.tasks, demos)
     except ValueError as e:

@@ -49,6 +49,19 @@ def parse_override(item: str) -> tuple[str, Any]:
         raise ConfigError(f"--hyperparams {key}: cannot parse {raw!r} ({e})") from None
 
 
+def parse_demos(items: list[str], env_ids) -> dict[str, str]:
+    """``--demos ID=DATASET ...`` -> {env id: Minari dataset id}; each ID must be among ``env_ids``."""
+    out = {}
+    for it in items:
+        if "=" not in it:
+            raise ConfigError(f"--demos: expected ID=DATASET (e.g. EvaHandrail-v0=eva/handrail-dart-v0), got {it!r}")
+        k, v = it.split("=", 1)
+        if k not in env_ids:
+            raise ConfigError(f"--demos: {k!r} is not a task; tasks: {list(env_ids)}")
+        out[k] = v
+    return out
+
+
 def demo_hyperparams(algo: str, env_id: str, path: Path | None = None) -> dict:
     """What ``train/hyperparams/demos.yml`` changes for ``algo`` on ``env_id`` when a run learns
     from demonstrations (behaviour cloning settings, a fine-tuning learning rate), or {}.

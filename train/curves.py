@@ -54,7 +54,7 @@ KICK = START_KICK
 
 
 def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos: str | None, kicked: int = 0) -> dict:
-    from train.run import RunSpec, evaluate_run, is_finished_run, train
+    from train.run import RunSpec, evaluate_run, evaluation_file, is_finished_run, train
 
     algo, _ = VARIANTS[variant]
     out = run_dir(runs, env_id, variant, seed, steps, demos)
@@ -67,7 +67,7 @@ def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos
     rows = json.loads((out / "evaluations.json").read_text())
     kicked_success = None
     if kicked:
-        kicked_json = out / "evaluation_kicked.json"
+        kicked_json = evaluation_file(out, KICK)
         prev = json.loads(kicked_json.read_text()) if kicked_json.exists() else {}
         if prev.get("episodes") != kicked or prev.get("start_kick") != list(KICK):
             prev = evaluate_run(out, kicked, start_kick=KICK)
@@ -147,7 +147,12 @@ def main(argv=None) -> int:
         p.error(f"--timesteps: expected an integer >= 1, got {args.timesteps}")
     if args.kicked < 0:
         p.error(f"--kicked: expected an integer >= 0, got {args.kicked}")
-    demos = dict(item.split("=", 1) for item in args.demos)
+    from train.config import parse_demos
+
+    try:
+        demos = parse_demos(args.demos, ENVS)
+    except ValueError as e:
+        p.error(str(e))
     args.out.mkdir(parents=True, exist_ok=True)
     cells, skipped = [], []
     for env_id in args.envs:

@@ -31,7 +31,7 @@ def main(argv=None) -> int:
         if len(args.start_kick) not in (0, 2) or any(not np.isfinite(x) or x < 0 for x in args.start_kick):
             p.error(f"--start-kick: expected nothing or two finite numbers >= 0 (V m/s, W rad/s), got {args.start_kick}")
         kick = tuple(args.start_kick) if args.start_kick else START_KICK
-    from train.run import evaluate_run
+    from train.run import evaluate_run, evaluation_file
 
     try:
         s = evaluate_run(args.run_dir, args.episodes, args.video, start_kick=kick)
@@ -42,7 +42,7 @@ def main(argv=None) -> int:
           f"return {s['return_mean']:.2f} +/- {s['return_std']:.2f}, final position error "
           f"{s['final_position_error_m']:.3f} m, yaw error {s['final_yaw_error_rad']:.3f} rad, "
           f"grasps L/R {s['grasps_left']:.1f}/{s['grasps_right']:.1f}, failures {s['failures'] or 'none'}")
-    print(f"wrote {args.run_dir}/{'evaluation_kicked.json' if kick else 'evaluation.json'}")
+    print(f"wrote {evaluation_file(args.run_dir, kick)}")
     return 0
 
 

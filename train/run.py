@@ -234,6 +234,12 @@ def load_run(run_dir: Path) -> tuple[Any, Any, dict]:
     return model, vecnorm, cfg
 
 
+def evaluation_file(run_dir: Path, start_kick=None) -> Path:
+    """Where :func:`evaluate_run` writes: ``evaluation.json``, or ``evaluation_kicked.json`` for a
+    kicked-start evaluation."""
+    return Path(run_dir) / ("evaluation_kicked.json" if start_kick else "evaluation.json")
+
+
 def evaluate_run(run_dir: Path, episodes: int = 20, video: bool = False, seed_base: int = EVAL_SEED_BASE + 500_000,
                  start_kick: tuple[float, float] | None = None) -> dict:
     """Evaluate a saved run on fresh seeds; writes evaluation.json (evaluation_kicked.json with
@@ -245,8 +251,7 @@ def evaluate_run(run_dir: Path, episodes: int = 20, video: bool = False, seed_ba
     summary = summarize(eps)
     summary.update({"run": str(run_dir), "algo": cfg["algo"], "env_id": cfg["env_id"], "seeds": seeds,
                     "start_kick": list(start_kick) if start_kick else None})
-    name = "evaluation_kicked.json" if start_kick else "evaluation.json"
-    (Path(run_dir) / name).write_text(json.dumps(summary, indent=1, default=float))
+    evaluation_file(run_dir, start_kick).write_text(json.dumps(summary, indent=1, default=float))
     return summary
 
 
