@@ -36,6 +36,10 @@ def test_parameters_refuse_bad_values_naming_the_field():
         PlannerParameters(mumps_scaling=1)
     with pytest.raises(PlannerParameterError, match="replan_max_iter"):
         PlannerParameters(replan_max_iter=0)
+    with pytest.raises(PlannerParameterError, match="mumps_mem_percent: must be an integer >= 0"):
+        PlannerParameters(mumps_mem_percent=-5)
+    with pytest.raises(PlannerParameterError, match="replan_acceptable_iter: must be an integer >= 0"):
+        PlannerParameters(replan_acceptable_iter=1.5)
 
 
 def test_timeline_alternates_swings_and_keeps_force_zero_in_swings():
@@ -146,18 +150,20 @@ def test_plan_save_load_round_trip_and_any_rate(consistency_result, tmp_path):
     assert len(s50["t"]) == int(np.floor(plan.duration_s * 50 + 1e-9)) + 1 and np.allclose(np.diff(s50["t"]), 0.02)
 
 
-def test_dense_attitude_check_matches_the_numpy_rk4_of_thdot():
-    """The float-arithmetic RK4 of the 1 ms attitude check is the same integration as one written
-    with _thdot on numpy arrays (the model's rotation and Euler-rate functions), to rounding."""
+@pytest.mark.parametrize("n_steps", [400, 1300])
+def test_dense_attitude_check_matches_the_numpy_rk4_of_thdot(n_steps):
+    """The CasADi RK4 of the 1 ms attitude check (chunks of _DRIFT_CHUNK steps, the last one
+    padded) is the same integration as one written with _thdot on numpy arrays (the model's
+    rotation and Euler-rate functions), to rounding: within one chunk and across chunks."""
     from baselines.planner import plan as P
 
     rng = np.random.default_rng(3)
-    t = np.cumsum(np.concatenate([[0.0], rng.uniform(0.5e-3, 1.5e-3, 400)]))
+    t = np.cumsum(np.concatenate([[0.0], rng.uniform(0.5e-3, 1.5e-3, n_steps)]))
     L = np.cumsum(rng.normal(0.0, 0.05, (len(t), 3)), axis=0)
     L_half = 0.5 * (L[:-1] + L[1:]) + rng.normal(0.0, 0.01, (len(t) - 1, 3))
     ref = np.cumsum(rng.normal(0.0, 2e-3, (len(t), 3)), axis=0) + np.array([0.1, -0.2, 0.3])
     Minv = np.linalg.inv(robot_info().inertia_nominal_B)
-    th, err = ref[0].copy(), 0.0
+    th, err, errs = ref[0].copy(), 0.0, []
     for i in range(1, len(t)):
         h = t[i] - t[i - 1]
         k1 = P._thdot(th, L[i - 1], Minv)
@@ -165,11 +171,27 @@ def test_dense_attitude_check_matches_the_numpy_rk4_of_thdot():
         k3 = P._thdot(th + h / 2 * k2, L_half[i - 1], Minv)
         k4 = P._thdot(th + h * k3, L[i], Minv)
         th = th + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        err = max(err, float(np.max(np.abs(th - ref[i]))))
+        errs.append(float(np.max(np.abs(th - ref[i]))))
+    err = max(errs)
     assert err > 1e-3  # the reference path is not the integral: the check has something to find
     assert P._attitude_drift(t, ref, L, L_half, Minv) == pytest.approx(err, rel=1e-12, abs=1e-15)
+    if n_steps > P._DRIFT_CHUNK:  # the worst step lies past the first chunk: the carry is right
+        assert int(np.argmax(errs)) >= P._DRIFT_CHUNK
     R = P.rot_matrices(ref[:50])
     assert np.allclose(R, np.stack([rpy_to_matrix(x) for x in ref[:50]]), atol=1e-14)
+
+
+def test_batched_attitude_rates_and_cross_match_the_plain_ones():
+    """The Plan's batched Euler rates and cross product are _thdot and np.cross, row by row."""
+    from baselines.planner import plan as P
+
+    rng = np.random.default_rng(0)
+    th, L = rng.normal(0.0, 0.4, (60, 3)), rng.normal(0.0, 2.0, (60, 3))
+    Minv = np.linalg.inv(robot_info().inertia_nominal_B)
+    ref = np.array([P._thdot(th[i], L[i], Minv) for i in range(len(th))])
+    assert np.allclose(P._thdot_rows(th, L, Minv), ref, rtol=1e-12, atol=1e-15)
+    a, b = rng.normal(size=(7, 1, 3)), rng.normal(size=(7, 4, 3))
+    assert np.allclose(P._cross(a, b), np.cross(a, b), rtol=1e-14, atol=1e-15)
 
 
 def test_dense_check_catches_a_grasp_off_its_rail_and_a_force_over_the_limit(consistency_result):

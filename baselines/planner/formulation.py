@@ -545,6 +545,7 @@ class Formulation:
             "ipopt.print_level": int(prm.print_level),
             "ipopt.linear_solver": "mumps",
             "ipopt.mumps_pivot_order": int(prm.mumps_pivot_order),
+            "ipopt.mumps_mem_percent": int(prm.mumps_mem_percent),
             "ipopt.mumps_permuting_scaling": 7 if prm.mumps_scaling else 0,
             "ipopt.mumps_scaling": 77 if prm.mumps_scaling else 0,
             "ipopt.mu_strategy": prm.mu_strategy,
@@ -561,6 +562,8 @@ class Formulation:
                          "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6,
                          "ipopt.warm_start_slack_bound_push": 1e-6, "ipopt.mu_strategy": "monotone",
                          "ipopt.max_iter": int(prm.replan_max_iter),
+                         "ipopt.acceptable_iter": int(prm.replan_acceptable_iter),
+                         "ipopt.acceptable_constr_viol_tol": float(prm.replan_acceptable_constr_viol_tol),
                          "ipopt.max_cpu_time": float(prm.replan_max_cpu_time_s)})
         t0 = time.perf_counter()
         solver = ca.nlpsol("planner", "ipopt", {"x": x, "f": self.J, "g": g, "p": p}, opts)

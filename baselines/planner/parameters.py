@@ -120,6 +120,13 @@ class PlannerParameters:
     multi_rail (49, 43, 84), solves 10-20 % faster (median of 3: 0.42 / 1.01 / 3.96 s against
     0.51 / 1.25 / 4.34 s), and no second MUMPS thread spinning through every factorisation (with
     it, CPU time was twice the wall time on this 2-core machine)."""
+    mumps_mem_percent: int = 100
+    """MUMPS workspace headroom over its own estimate, % (IPOPT's mumps_mem_percent; IPOPT's
+    default is 1000). MUMPS allocates that workspace afresh at every factorisation, and the
+    operating system zero-fills every page it touches: on multi_rail, 1000 % cost 541k page
+    faults (1.5 s of system time) in one 84-iteration solve, 100 % 83k; the solve took 3.6-4.2 s
+    against 4.0-4.3 s (three alternating runs each). Too little headroom is not an error: IPOPT
+    doubles it and refactorises when MUMPS asks (a 20 % start did so twice on multi_rail)."""
     max_cpu_time_s: float = 60.0
     """IPOPT max_cpu_time per NLP solve: an infeasible task ends with a reason within this."""
     max_iter: int = 500
@@ -129,6 +136,18 @@ class PlannerParameters:
     infeasible ones ran to hundreds before IPOPT said so)."""
     replan_max_cpu_time_s: float = 2.0
     """IPOPT max_cpu_time of a warm-started replan, s."""
+    replan_acceptable_iter: int = 1
+    """IPOPT acceptable_iter of a warm-started replan: stop at the first iterate within
+    ``acceptable_tol`` (and ``replan_acceptable_constr_viol_tol``) instead of waiting for ``tol``
+    over 15 of them. From its own state at T/2, consistency then took 5 iterations (0.05 s)
+    instead of 45 (0.43 s: 40 of them spent in line-search backtracking after the barrier fell
+    to 1e-7, the plan already optimal), along_rail 1 instead of 4; the replanned cost moved by
+    3e-6 (relative), the dense violations not at all, and the perturbed replans of
+    benchmarks.planner succeeded as often or more (consistency 3 / 8 against 2 / 8, along_rail
+    15 / 24 both). The dense 1 ms check still decides success. 0 turns the early stop off."""
+    replan_acceptable_constr_viol_tol: float = 1e-6
+    """IPOPT acceptable_constr_viol_tol of a warm-started replan (IPOPT's default, 0.01, would
+    let an early stop leave a constraint row off by up to 1 cm or 10 mN)."""
     tol: float = 1e-6
     acceptable_tol: float = 1e-4
     print_level: int = 0
@@ -146,13 +165,17 @@ class PlannerParameters:
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be a positive number, got {v!r}")
 
         for name in ("sample_dt_s", "swing_min_s", "swing_speed_max_mps", "swing_max_s", "max_cpu_time_s",
-                     "replan_max_cpu_time_s", "tol",
+                     "replan_max_cpu_time_s", "replan_acceptable_constr_viol_tol", "tol",
                      "acceptable_tol", "check_dt_s", "violation_tol", "double_support_min_s"):
             pos(name)
         for name in ("mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "rail_end_margin_m", "box_margin_m", "safety_margin_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v >= 0):
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be a number >= 0, got {v!r}")
+        for name in ("mumps_mem_percent", "replan_acceptable_iter"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
+                raise PlannerParameterError(f"PlannerParameters.{name}: must be an integer >= 0, got {v!r}")
         for name in ("segments_per_interval", "max_candidates", "max_iter", "replan_max_iter"):
             v = getattr(self, name)
             if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):

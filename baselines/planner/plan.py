@@ -27,54 +27,81 @@ def _thdot(th, L_W, Minv):
     return euler_rates(th, R @ (Minv @ (R.T @ L_W)), np)
 
 
+def _thdot_rows(th, L_W, Minv) -> np.ndarray:
+    """:func:`_thdot` for every row of th (n, 3) and L_W (n, 3), batched."""
+    R = rot_matrices(th)
+    w = np.einsum("nij,jk,nlk,nl->ni", R, Minv, R, L_W)  # R M^-1 R^T L per row
+    return euler_rates(np.asarray(th, float).T, w.T, np).T
+
+
+def _cross(a, b) -> np.ndarray:
+    """a x b over the last axis, broadcast (np.cross's axis handling costs ~50x the arithmetic
+    on these small arrays, and a Plan is built at every replan)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+_DRIFT_CHUNK = 512
+"""RK4 steps per call of the dense attitude check's integrator (the last chunk is padded)."""
+_DRIFT_FUNCTIONS: dict = {}
+
+
+def _drift_integrator(Minv: np.ndarray):
+    """CasADi ``mapaccum`` of :data:`_DRIFT_CHUNK` RK4 steps of theta' = :func:`_thdot`, for one
+    M_I^-1, built once per process: (theta_0 (3), L_a, L_mid, L_b (3 x chunk), h (1 x chunk)) ->
+    theta after each step (3 x chunk). Its expressions are the model's own (``rot_matrix``,
+    ``euler_rates``); a step with h = 0 leaves theta unchanged (the padding)."""
+    import casadi as ca
+
+    Minv = np.asarray(Minv, float)
+    key = Minv.tobytes()
+    fn = _DRIFT_FUNCTIONS.get(key)
+    if fn is None:
+        M = ca.DM(Minv)
+        x, la, lm, lb = (ca.SX.sym(n, 3) for n in ("x", "la", "lm", "lb"))
+        h = ca.SX.sym("h")
+
+        def f(th, L):
+            R = rot_matrix(th, ca)
+            return euler_rates(th, ca.mtimes(R, ca.mtimes(M, ca.mtimes(R.T, L))), ca)
+
+        k1 = f(x, la)
+        k2 = f(x + 0.5 * h * k1, lm)
+        k3 = f(x + 0.5 * h * k2, lm)
+        k4 = f(x + h * k3, lb)
+        step = ca.Function("attitude_rk4", [x, la, lm, lb, h], [x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)])
+        fn = _DRIFT_FUNCTIONS[key] = step.mapaccum("attitude_rk4_chunk", _DRIFT_CHUNK)
+    return fn
+
+
 def _attitude_drift(t: np.ndarray, rpy: np.ndarray, L: np.ndarray, L_half: np.ndarray, Minv: np.ndarray) -> float:
     """Largest |theta_RK4(t_i) - rpy_i| when theta' = :func:`_thdot` is integrated by RK4 from
     rpy[0] over the grid t, with L at the grid points and L_half at the interval midpoints.
 
-    The same arithmetic as :func:`_thdot` written on Python floats: the loop is sequential (one
-    global integration) and numpy's per-call cost on 3-vectors made it ~80 % of plan_scenario's
-    time outside IPOPT.
+    One global, sequential integration, run by a CasADi-compiled RK4 chunk
+    (:func:`_drift_integrator`): on Python floats it was ~70 ms of a 5 s replan's check
+    (the larger part of the replan outside IPOPT).
     """
-    from math import cos, sin
-
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(Minv, float).tolist()
-
-    def f(a, b, c, l0, l1, l2):
-        cr, sr, cp, sp, cy, sy = cos(a), sin(a), cos(b), sin(b), cos(c), sin(c)
-        r00, r01, r02 = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-        r10, r11, r12 = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
-        r20, r21, r22 = -sp, cp * sr, cp * cr
-        b0 = r00 * l0 + r10 * l1 + r20 * l2  # R^T L
-        b1 = r01 * l0 + r11 * l1 + r21 * l2
-        b2 = r02 * l0 + r12 * l1 + r22 * l2
-        c0 = m00 * b0 + m01 * b1 + m02 * b2  # M^-1 R^T L
-        c1 = m10 * b0 + m11 * b1 + m12 * b2
-        c2 = m20 * b0 + m21 * b1 + m22 * b2
-        w0 = r00 * c0 + r01 * c1 + r02 * c2  # omega_W
-        w1 = r10 * c0 + r11 * c1 + r12 * c2
-        w2 = r20 * c0 + r21 * c1 + r22 * c2
-        rx = (cy * w0 + sy * w1) / cp  # euler_rates
-        return rx, -sy * w0 + cy * w1, w2 + sp * rx
-
-    tl, Ll, Hl, ref = t.tolist(), L.tolist(), L_half.tolist(), rpy.tolist()
-    x0, x1, x2 = ref[0]
+    t, rpy = np.asarray(t, float), np.asarray(rpy, float)
+    n = len(t) - 1
+    if n < 1:
+        return 0.0
+    fn = _drift_integrator(Minv)
+    K = _DRIFT_CHUNK
+    pad = (-n) % K
+    h = np.concatenate([np.diff(t), np.zeros(pad)])[None, :]
+    L = np.asarray(L, float)
+    la = np.concatenate([L[:-1], np.zeros((pad, 3))]).T
+    lm = np.concatenate([np.asarray(L_half, float), np.zeros((pad, 3))]).T
+    lb = np.concatenate([L[1:], np.zeros((pad, 3))]).T
+    x = rpy[0]
     err = 0.0
-    for i in range(1, len(tl)):
-        h = tl[i] - tl[i - 1]
-        h2 = 0.5 * h
-        la, lm, lb = Ll[i - 1], Hl[i - 1], Ll[i]
-        a0, a1, a2 = f(x0, x1, x2, la[0], la[1], la[2])
-        b0, b1, b2 = f(x0 + h2 * a0, x1 + h2 * a1, x2 + h2 * a2, lm[0], lm[1], lm[2])
-        c0, c1, c2 = f(x0 + h2 * b0, x1 + h2 * b1, x2 + h2 * b2, lm[0], lm[1], lm[2])
-        d0, d1, d2 = f(x0 + h * c0, x1 + h * c1, x2 + h * c2, lb[0], lb[1], lb[2])
-        h6 = h / 6.0
-        x0 += h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
-        x1 += h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
-        x2 += h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
-        r = ref[i]
-        e = max(abs(x0 - r[0]), abs(x1 - r[1]), abs(x2 - r[2]))
-        if e > err:
-            err = e
+    for c in range(0, n + pad, K):
+        X = np.asarray(fn(x, la[:, c:c + K], lm[:, c:c + K], lb[:, c:c + K], h[:, c:c + K]))
+        m = min(K, n - c)
+        err = max(err, float(np.max(np.abs(X[:, :m].T - rpy[c + 1:c + 1 + m]))))
+        x = X[:, -1]
     return err
 
 
@@ -140,9 +167,9 @@ class Plan:
         self._A = np.zeros((n_seg, 4, 3))
         for h in HANDS:
             lever = self.grasp_points_W[h][self._gidx[h]] - r0
-            self._A += np.cross(lever[:, None, :], self._E[h])
-        self._B = -np.cross((hh * v0)[:, None, :], self._Csum)
-        self._Cab = {(a_, b_): -(self.seg_h[:, None] ** 2 / m) * np.cross(self._Csum[:, b_], self._Csum[:, a_])
+            self._A += _cross(lever[:, None, :], self._E[h])
+        self._B = -_cross((hh * v0)[:, None, :], self._Csum)
+        self._Cab = {(a_, b_): -(self.seg_h[:, None] ** 2 / m) * _cross(self._Csum[:, b_], self._Csum[:, a_])
                      for a_ in range(4) for b_ in range(a_ + 1, 4)}
         # Attitude rates at every sample boundary, from the momentum there.
         ns = self.substeps
@@ -150,7 +177,7 @@ class Plan:
         js = np.minimum(cols // ns, n_seg - 1)
         ss = (cols - js * ns) / ns
         L = self._momentum(js, ss)
-        self._thd_cols = np.array([_thdot(self.TH[i], L[i], self._Minv) for i in cols])
+        self._thd_cols = _thdot_rows(self.TH, L, self._Minv)
 
     # ------------------------------------------------------------------ vectorised evaluation
     @property
@@ -243,10 +270,14 @@ class Plan:
             out[f"grasp_index_{h}"] = self._gidx[h][j]
         return out
 
-    def sample_rate(self, rate_hz: float) -> dict:
-        """:meth:`sample` on a uniform grid at rate_hz (Hz), 0..T inclusive."""
+    def sample_rate(self, rate_hz: float, t_from_s: float = 0.0) -> dict:
+        """:meth:`sample` on a uniform grid at rate_hz (Hz), 0..T inclusive; with t_from_s > 0
+        only its points at or after t_from_s."""
         n = int(np.floor(self.duration_s * rate_hz + 1e-9)) + 1
-        return self.sample(np.arange(n) / rate_hz)
+        t = np.arange(n) / rate_hz
+        if t_from_s > 0.0:
+            t = t[t >= t_from_s - 1e-12]
+        return self.sample(t)
 
     def grasp_schedule(self) -> dict:
         """Per hand: list of {index, t_start_s, t_end_s, graspable_id, kind, point_W}."""
@@ -284,10 +315,7 @@ class Plan:
         velocities, s for durations. Each entry is the worst violation (0 when satisfied).
         """
         dt = dt_s or self.params.check_dt_s
-        S = self.sample_rate(1.0 / dt)
-        if t_from_s > 0.0:
-            keep = S["t"] >= t_from_s - 1e-12
-            S = {k: v[keep] for k, v in S.items()}
+        S = self.sample_rate(1.0 / dt, t_from_s)
         sc, rb, prm = self.scenario, self.robot, self.params
         eps = rb.workspace_half_extent_m
         out = {}
