@@ -357,7 +357,10 @@ def test_replan_from_mid_plan_state_keeps_the_state_and_the_constraints(consiste
     early = np.linspace(0.0, 0.9 * t_n, 50)
     np.testing.assert_allclose(q.plan.sample(early)["r"], plan.sample(early)["r"], atol=1e-9)
     assert max(q.plan.violations(t_from_s=t_n + 1e-3).values()) <= plan.params.violation_tol
-    assert q.attempts[0]["iterations"] < consistency_result.attempts[-1]["iterations"]
+    # from its own optimum it stops at the first acceptable iterate (replan_acceptable_iter = 1;
+    # with IPOPT's 15 it took 45 iterations here), at the same cost
+    assert q.attempts[0]["iterations"] <= 10
+    assert q.attempts[0]["cost"] == pytest.approx(consistency_result.attempts[-1]["cost"], rel=1e-4)
 
 
 def test_replan_from_a_perturbed_state_and_executed_holds(consistency_result):
