@@ -10,6 +10,12 @@ Keys (``python -m benchmarks``):
   active and the servos holding, ``random`` against the scene's free-floating start state (the
   cheaper, faster ceiling, so the ratio is conservative). Target >= 0.75.
 - ``humanoid_v5_steps_per_s``: Gymnasium's ``Humanoid-v5``, random actions, for reference.
+- ``reference_env_to_raw_ratio``: the same ratio for Gymnasium's ``Ant-v5`` and
+  ``HalfCheetah-v5`` (random actions; raw = their model stepped from its reset state with the
+  same actions held over each frame_skip), what a Gymnasium MuJoCo env with a few microseconds
+  of Python per step reaches here. ``Humanoid-v5`` is left out: raw stepping without its
+  healthy-termination resets falls into contact-rich states the env never simulates, so its
+  raw rate is not the env's ceiling.
 - ``sim_seconds_per_wall_second``: simulated seconds per wall second of the env, per policy
   (target >= 40 on one core).
 
@@ -56,6 +62,40 @@ def _raw_runner(m, d):
             mujoco.mj_step(m, d)
     run(100)
     return run
+
+
+def _gym_reference(name: str, n_env: int, rep: int) -> float:
+    """env steps/s over raw steps/s (per frame_skip) of a Gymnasium MuJoCo env, median of rep."""
+    env = gym.make(name)
+    u = env.unwrapped
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    acts = [env.action_space.sample() for _ in range(256)]
+    m = u.model
+    d = mujoco.MjData(m)
+    mujoco.mj_copyData(d, m, u.data)
+    fs = u.frame_skip
+
+    def env_run(k):
+        for i in range(k):
+            _, _, term, trunc, _ = env.step(acts[i & 255])
+            if term or trunc:
+                env.reset()
+
+    def raw_run(k):
+        for i in range(k):
+            d.ctrl[:] = acts[(i // fs) & 255]
+            mujoco.mj_step(m, d)
+
+    env_run(50)
+    raw_run(100)
+    ratios = []
+    for _ in range(rep):
+        e = _rate(env_run, n_env)
+        r = _rate(raw_run, n_env * fs)
+        ratios.append(e / (r / fs))
+    env.close()
+    return float(np.median(ratios))
 
 
 def run(quick: bool = True) -> dict:
@@ -112,6 +152,7 @@ def run(quick: bool = True) -> dict:
         "env_to_raw_ratio": {p: med(v) for p, v in ratio.items()},
         "raw_mj_steps_per_s": {"welded": med(raw_r["hold"]), "free": med(raw_r["random"])},
         "humanoid_v5_steps_per_s": med(hum_r),
+        "reference_env_to_raw_ratio": {name: _gym_reference(name, n_env, rep) for name in ("Ant-v5", "HalfCheetah-v5")},
         "sim_seconds_per_wall_second": {p: med(v) * u.dt for p, v in env_r.items()},
     }
 
