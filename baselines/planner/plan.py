@@ -79,9 +79,8 @@ def _attitude_drift(t: np.ndarray, rpy: np.ndarray, L: np.ndarray, L_half: np.nd
     """Largest |theta_RK4(t_i) - rpy_i| when theta' = :func:`_thdot` is integrated by RK4 from
     rpy[0] over the grid t, with L at the grid points and L_half at the interval midpoints.
 
-    One global, sequential integration, run by a CasADi-compiled RK4 chunk
-    (:func:`_drift_integrator`): on Python floats it was ~70 ms of a 5 s replan's check
-    (the larger part of the replan outside IPOPT).
+    One global, sequential integration, run by a CasADi RK4 chunk (:func:`_drift_integrator`):
+    5000 steps (a replan's 5 s at 1 ms) take ~10 ms, against ~25 ms on Python floats.
     """
     t, rpy = np.asarray(t, float), np.asarray(rpy, float)
     n = len(t) - 1
