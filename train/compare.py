@@ -82,13 +82,12 @@ POSITION_TOL_M, YAW_TOL_RAD = 0.03, 0.05
 
 def parse_steps(items: list[str], algos: list[str]) -> dict:
     """ALGO=N overrides of the per-agent budget."""
+    from train.config import parse_pairs
+
     out = {}
-    for it in items:
-        if "=" not in it:
-            raise ValueError(f"--timesteps: expected ALGO=N (e.g. sac=2000), got {it!r}")
-        a, n = it.split("=", 1)
-        if a not in algos:
-            raise ValueError(f"--timesteps: algo {a!r} is not among --algos {algos}")
+    for it in items:  # one at a time: every item's N is checked, a repeated ALGO too
+        ((a, n),) = parse_pairs([it], "--timesteps", "ALGO=N", "sac=2000", algos,
+                                lambda k: f"algo {k!r} is not among --algos {algos}").items()
         try:
             out[a] = int(n)
         except ValueError:

@@ -49,17 +49,24 @@ def parse_override(item: str) -> tuple[str, Any]:
         raise ConfigError(f"--hyperparams {key}: cannot parse {raw!r} ({e})") from None
 
 
-def parse_demos(items: list[str], env_ids) -> dict[str, str]:
-    """``--demos ID=DATASET ...`` -> {env id: Minari dataset id}; each ID must be among ``env_ids``."""
+def parse_pairs(items: list[str], flag: str, form: str, example: str, allowed, unknown) -> dict[str, str]:
+    """``KEY=VALUE`` items of the command-line option ``flag`` -> {key: value string}; each key must
+    be in ``allowed``, and ``unknown(key)`` words the refusal of one that is not."""
     out = {}
     for it in items:
         if "=" not in it:
-            raise ConfigError(f"--demos: expected ID=DATASET (e.g. EvaHandrail-v0=eva/handrail-dart-v0), got {it!r}")
+            raise ConfigError(f"{flag}: expected {form} (e.g. {example}), got {it!r}")
         k, v = it.split("=", 1)
-        if k not in env_ids:
-            raise ConfigError(f"--demos: {k!r} is not a task; tasks: {list(env_ids)}")
+        if k not in allowed:
+            raise ConfigError(f"{flag}: {unknown(k)}")
         out[k] = v
     return out
+
+
+def parse_demos(items: list[str], env_ids) -> dict[str, str]:
+    """``--demos ID=DATASET ...`` -> {env id: Minari dataset id}; each ID must be among ``env_ids``."""
+    return parse_pairs(items, "--demos", "ID=DATASET", "EvaHandrail-v0=eva/handrail-dart-v0", env_ids,
+                       lambda k: f"{k!r} is not a task; tasks: {list(env_ids)}")
 
 
 def demo_hyperparams(algo: str, env_id: str, path: Path | None = None) -> dict:
