@@ -21,10 +21,13 @@ from .variables import (HANDS, Timeline, euler_rates, hermite_int1_weights, herm
                         hermite_weights, momentum_basis, rot_matrix, swing_shape, swing_shape_rate)
 
 
-def _thdot(th, L_W, Minv):
-    """Euler angle rates from the angular momentum about the CoM (world frame), rad/s."""
-    R = rot_matrix(th, np)
-    return euler_rates(th, R @ (Minv @ (R.T @ L_W)), np)
+def _thdot(th, L_W, Minv, lib=np):
+    """Euler angle rates from the angular momentum about the CoM (world frame), rad/s; lib is
+    numpy or casadi (symbolic, for the dense check's integrator)."""
+    R = rot_matrix(th, lib)
+    if lib is np:
+        return euler_rates(th, R @ (Minv @ (R.T @ L_W)), np)
+    return euler_rates(th, lib.mtimes(R, lib.mtimes(lib.DM(Minv), lib.mtimes(R.T, L_W))), lib)
 
 
 def _thdot_rows(th, L_W, Minv) -> np.ndarray:
@@ -50,21 +53,19 @@ _DRIFT_FUNCTIONS: dict = {}
 def _drift_integrator(Minv: np.ndarray):
     """CasADi ``mapaccum`` of :data:`_DRIFT_CHUNK` RK4 steps of theta' = :func:`_thdot`, for one
     M_I^-1, built once per process: (theta_0 (3), L_a, L_mid, L_b (3 x chunk), h (1 x chunk)) ->
-    theta after each step (3 x chunk). Its expressions are the model's own (``rot_matrix``,
-    ``euler_rates``); a step with h = 0 leaves theta unchanged (the padding)."""
+    theta after each step (3 x chunk), on :func:`_thdot`'s own expression; a step with h = 0
+    leaves theta unchanged (the padding)."""
     import casadi as ca
 
     Minv = np.asarray(Minv, float)
     key = Minv.tobytes()
     fn = _DRIFT_FUNCTIONS.get(key)
     if fn is None:
-        M = ca.DM(Minv)
         x, la, lm, lb = (ca.SX.sym(n, 3) for n in ("x", "la", "lm", "lb"))
         h = ca.SX.sym("h")
 
         def f(th, L):
-            R = rot_matrix(th, ca)
-            return euler_rates(th, ca.mtimes(R, ca.mtimes(M, ca.mtimes(R.T, L))), ca)
+            return _thdot(th, L, Minv, ca)
 
         k1 = f(x, la)
         k2 = f(x + 0.5 * h * k1, lm)
