@@ -10,7 +10,11 @@ and `planner_total_time_s` is the end-to-end plan_scenario time of the first, bu
 quick=True: consistency and along_rail (3 repeats), and a replan of consistency.
 quick=False: also multi_rail and surface with N = 2, 4, 6 (5 repeats), replans of along_rail and
 multi_rail (from the plan's own state at T/2, and from every node of a perturbed state:
-`planner_replan_perturbed_success_rate`, see :func:`replan_perturbed`), and 50 random variants
+`planner_replan_perturbed_success_rate`, and over the replans that succeed the median
+`planner_replan_perturbed_time_s` (IPOPT), `planner_replan_perturbed_total_time_s` (the whole
+`replan` call) and `planner_replan_perturbed_iterations`, see :func:`replan_perturbed`; the
+own-state replan is the best case, a 10 Hz receding-horizon loop replans from measured states
+like these), and 50 random variants
 each of along_rail and multi_rail
 (`planner_robustness_rate`): goal moved by up to 0.2 m along the rails and 0.02 m across, goal
 yaw drawn in [-0.3, 0.3] rad, every rail end moved by up to 0.05 m along and (unless a hand
@@ -115,7 +119,7 @@ def replan_perturbed(res, offset_m: float = 0.005) -> tuple[float, list]:
         a = q.attempts[-1] if q.attempts else {}
         rows.append({"t_node_s": t_n, "holds": sorted(holds), "success": q.success,
                      "iterations": a.get("iterations", 0), "solve_time_s": a.get("solve_time_s", 0.0),
-                     "reason": q.reason[:200]})
+                     "total_time_s": q.total_time_s, "reason": q.reason[:200]})
     return float(np.mean([r["success"] for r in rows])), rows
 
 
@@ -124,7 +128,8 @@ def run(quick: bool) -> dict:
     keys = ("planner_solve_time_s", "planner_solve_cpu_s", "planner_build_time_s", "planner_total_time_s",
             "planner_iterations", "planner_n_variables", "planner_n_constraints", "planner_max_violation",
             "planner_success", "planner_replan_time_s", "planner_replan_total_time_s", "planner_replan_cpu_s", "planner_replan_iterations",
-            "planner_replan_success", "planner_replan_perturbed_success_rate")
+            "planner_replan_success", "planner_replan_perturbed_success_rate", "planner_replan_perturbed_time_s",
+            "planner_replan_perturbed_total_time_s", "planner_replan_perturbed_iterations")
     out = {k: {} for k in keys}
     repeats = 3 if quick else 5
     replan_cases = ("consistency",) if quick else ("consistency", "along_rail", "multi_rail")
@@ -151,7 +156,11 @@ def run(quick: bool) -> dict:
             out["planner_replan_iterations"][name] = rp["iterations"]
             out["planner_replan_success"][name] = float(rp["success"])
             if not quick:
-                out["planner_replan_perturbed_success_rate"][name] = replan_perturbed(runs[-1])[0]
+                rate, rows = replan_perturbed(runs[-1])
+                out["planner_replan_perturbed_success_rate"][name] = rate
+                for key, col in (("time_s", "solve_time_s"), ("total_time_s", "total_time_s"), ("iterations", "iterations")):
+                    vals = [r[col] for r in rows if r["success"]]
+                    out[f"planner_replan_perturbed_{key}"][name] = float(np.median(vals)) if vals else float("nan")
     if not quick:
         rob = {b: robustness(b) for b in ("along_rail", "multi_rail")}
         out["planner_robustness_rate"] = {b: v[0] for b, v in rob.items()}
