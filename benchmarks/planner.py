@@ -123,6 +123,15 @@ def replan_perturbed(res, offset_m: float = 0.005) -> tuple[float, list]:
     return float(np.mean([r["success"] for r in rows])), rows
 
 
+def perturbed_medians(rows: list) -> dict:
+    """Medians over the successful rows of :func:`replan_perturbed`: ``time_s`` (IPOPT),
+    ``total_time_s`` (the whole replan call) and ``iterations``; NaN where none succeeded (a
+    failed replan's time is that of giving up, not of replanning)."""
+    ok = [r for r in rows if r["success"]]
+    cols = {"time_s": "solve_time_s", "total_time_s": "total_time_s", "iterations": "iterations"}
+    return {k: float(np.median([r[c] for r in ok])) if ok else float("nan") for k, c in cols.items()}
+
+
 def run(quick: bool) -> dict:
     """Solve the cases; returns benchmark keys -> {case: number} or a number."""
     keys = ("planner_solve_time_s", "planner_solve_cpu_s", "planner_build_time_s", "planner_total_time_s",
@@ -158,9 +167,8 @@ def run(quick: bool) -> dict:
             if not quick:
                 rate, rows = replan_perturbed(runs[-1])
                 out["planner_replan_perturbed_success_rate"][name] = rate
-                for key, col in (("time_s", "solve_time_s"), ("total_time_s", "total_time_s"), ("iterations", "iterations")):
-                    vals = [r[col] for r in rows if r["success"]]
-                    out[f"planner_replan_perturbed_{key}"][name] = float(np.median(vals)) if vals else float("nan")
+                for key, v in perturbed_medians(rows).items():
+                    out[f"planner_replan_perturbed_{key}"][name] = v
     if not quick:
         rob = {b: robustness(b) for b in ("along_rail", "multi_rail")}
         out["planner_robustness_rate"] = {b: v[0] for b, v in rob.items()}

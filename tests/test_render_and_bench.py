@@ -25,3 +25,15 @@ def test_benchmark_runner_writes_json(tmp_path):
     rates = report["raw_physics_steps_per_s"]
     assert {"along_rail", "along_rail_latched", "multi_rail", "surface", "grasp_reach"} <= set(rates)
     assert all(r > 1000 for r in rates.values())
+
+
+def test_perturbed_replan_medians_count_only_successes():
+    # a failed replan's time is that of giving up (the iteration or CPU cap): not a replan time
+    from benchmarks.planner import perturbed_medians
+
+    def row(ok, it, t):
+        return {"success": ok, "iterations": it, "solve_time_s": t, "total_time_s": t + 0.05}
+    m = perturbed_medians([row(True, 10, 0.2), row(True, 12, 0.3), row(True, 30, 0.6), row(False, 60, 2.0)])
+    assert m == {"time_s": 0.3, "total_time_s": 0.35, "iterations": 12.0}
+    none = perturbed_medians([row(False, 60, 2.0)])
+    assert set(none) == {"time_s", "total_time_s", "iterations"} and all(np.isnan(v) for v in none.values())
