@@ -40,6 +40,8 @@ def test_parameters_refuse_bad_values_naming_the_field():
         PlannerParameters(mumps_mem_percent=-5)
     with pytest.raises(PlannerParameterError, match="replan_acceptable_iter: must be an integer >= 0"):
         PlannerParameters(replan_acceptable_iter=1.5)
+    with pytest.raises(PlannerParameterError, match="replan_mu_init: must be a positive number"):
+        PlannerParameters(replan_mu_init=0.0)
 
 
 def test_timeline_alternates_swings_and_keeps_force_zero_in_swings():
@@ -402,6 +404,23 @@ def test_replan_from_a_perturbed_state_and_executed_holds(consistency_result):
     assert not bad.success and "schedule mismatch" in bad.reason and not bad.attempts
     far = replan(consistency_result, t, holds={**holds, hand: holds[hand] + [0.0, 0.1, 0.0]})
     assert not far.success and "from the planned graspable" in far.reason
+
+
+def test_replan_mu_init_reaches_the_warm_solver(consistency_result):
+    # A larger warm-start barrier re-centres a perturbed replan: on consistency's node 4 it
+    # converges in fewer iterations (see PlannerParameters.replan_mu_init for the trade-off).
+    from baselines.planner.solve import plan_scenario, replan
+    from benchmarks.planner import replan_perturbed
+
+    big = plan_scenario("consistency", PlannerParameters(replan_mu_init=0.1))
+    assert big.success and big.plan.params.replan_mu_init == 0.1
+    assert big.attempts[-1]["cost"] == pytest.approx(consistency_result.attempts[-1]["cost"], rel=1e-9)
+    _, rows_default = replan_perturbed(consistency_result)
+    _, rows_big = replan_perturbed(big)
+    it_default = [r["iterations"] for r in rows_default]
+    it_big = [r["iterations"] for r in rows_big]
+    assert it_big != it_default
+    assert np.median(it_big) < np.median(it_default)
 
 
 def test_replan_refuses_bad_requests_with_a_reason(consistency_result):

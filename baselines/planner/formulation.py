@@ -558,7 +558,7 @@ class Formulation:
         if warm:
             # A replan starts next to its optimum: keep the previous multipliers and a small
             # barrier, and do not push the warm point away from the bounds.
-            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": float(prm.replan_mu_init),
                          "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6,
                          "ipopt.warm_start_slack_bound_push": 1e-6, "ipopt.mu_strategy": "monotone",
                          "ipopt.max_iter": int(prm.replan_max_iter),

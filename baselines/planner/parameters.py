@@ -132,10 +132,26 @@ class PlannerParameters:
     max_iter: int = 500
     replan_max_iter: int = 60
     """IPOPT max_iter of a warm-started replan: one that needs more is of no use to a receding
-    horizon (from its own state a replan takes ~5 iterations, from a perturbed one 15-30; the
-    infeasible ones ran to hundreds before IPOPT said so)."""
+    horizon (from its own state a replan takes 1-5 iterations, from a perturbed one a median of
+    10-13 on along_rail and multi_rail, 52 on consistency; the infeasible ones ran to hundreds
+    before IPOPT said so)."""
     replan_max_cpu_time_s: float = 2.0
     """IPOPT max_cpu_time of a warm-started replan, s."""
+    replan_mu_init: float = 1e-5
+    """IPOPT mu_init of a warm-started replan (its barrier stays monotone from there): small, so
+    that a replan from the plan's own state stays at its optimum. From a perturbed state a larger
+    barrier trades speed for success. Measured 2026-12-12 on the perturbed replans of
+    benchmarks.planner (success over the interior nodes, median iterations of the successes):
+
+    ========== ===================== ===================== =====================
+    mu_init    consistency           along_rail            multi_rail
+    ========== ===================== ===================== =====================
+    1e-5       3 / 8, 52             15 / 24, 13           23 / 32, 10
+    1e-2       4 / 8, 33             17 / 24, 21           24 / 32, 19.5
+    1e-1       4 / 8, 28.5           17 / 24, 24           24 / 32, 18
+    ========== ===================== ===================== =====================
+
+    From the plan's own state all three stay at 1-5 iterations."""
     replan_acceptable_iter: int = 1
     """IPOPT acceptable_iter of a warm-started replan: stop at the first iterate within
     ``acceptable_tol`` (and ``replan_acceptable_constr_viol_tol``) instead of waiting for ``tol``
@@ -165,7 +181,7 @@ class PlannerParameters:
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be a positive number, got {v!r}")
 
         for name in ("sample_dt_s", "swing_min_s", "swing_speed_max_mps", "swing_max_s", "max_cpu_time_s",
-                     "replan_max_cpu_time_s", "replan_acceptable_constr_viol_tol", "tol",
+                     "replan_max_cpu_time_s", "replan_acceptable_constr_viol_tol", "replan_mu_init", "tol",
                      "acceptable_tol", "check_dt_s", "violation_tol", "double_support_min_s"):
             pos(name)
         for name in ("mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "rail_end_margin_m", "box_margin_m", "safety_margin_m"):
