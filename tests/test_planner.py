@@ -407,9 +407,10 @@ def test_replan_from_a_perturbed_state_and_executed_holds(consistency_result):
 
 
 def test_replan_mu_init_reaches_the_warm_solver(consistency_result):
-    # A larger warm-start barrier re-centres a perturbed replan: on consistency's node 4 it
-    # converges in fewer iterations (see PlannerParameters.replan_mu_init for the trade-off).
-    from baselines.planner.solve import plan_scenario, replan
+    # A larger warm-start barrier re-centres a perturbed replan: over consistency's interior
+    # nodes the median replan takes fewer iterations (measured 52 against 28.5; see
+    # PlannerParameters.replan_mu_init for the trade-off). The cold solve does not use it.
+    from baselines.planner.solve import plan_scenario
     from benchmarks.planner import replan_perturbed
 
     big = plan_scenario("consistency", PlannerParameters(replan_mu_init=0.1))

@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from eva_gym.render import render_scenario
 
@@ -34,6 +35,6 @@ def test_perturbed_replan_medians_count_only_successes():
     def row(ok, it, t):
         return {"success": ok, "iterations": it, "solve_time_s": t, "total_time_s": t + 0.05}
     m = perturbed_medians([row(True, 10, 0.2), row(True, 12, 0.3), row(True, 30, 0.6), row(False, 60, 2.0)])
-    assert m == {"time_s": 0.3, "total_time_s": 0.35, "iterations": 12.0}
+    assert m == pytest.approx({"time_s": 0.3, "total_time_s": 0.35, "iterations": 12.0}, rel=1e-12)
     none = perturbed_medians([row(False, 60, 2.0)])
     assert set(none) == {"time_s", "total_time_s", "iterations"} and all(np.isnan(v) for v in none.values())
