@@ -47,19 +47,30 @@ class RewardWeights:
                 raise ValueError(f"{f.name}_weight: expected a finite number >= 0, got {v!r}")
 
 
-def reward_terms(w: RewardWeights, *, distance_prev: float, distance: float, f_contact_W: np.ndarray,
-                 sigma_force: np.ndarray, f_grip_N: float, v_torso_W: np.ndarray, sigma_velocity: np.ndarray,
+def reward_terms(w: RewardWeights, *, distance_prev: float, distance: float, f_contact_W,
+                 sigma_force, f_grip_N: float, v_torso_W, sigma_velocity,
                  dt_s: float, grasp_balance: int, success: bool, failed: bool) -> dict[str, float]:
-    """The named terms for one env step (see the module table); ``f_contact_W`` is (2, 3), N.
+    """The named terms for one env step (see the module table).
 
+    ``f_contact_W``: per hand the rail's force on it (2, 3), N; ``v_torso_W`` (3,), m/s;
+    ``sigma_force``, ``sigma_velocity`` (3,). Arrays or sequences: the sums are taken in float
+    arithmetic (per env step, numpy's per-call cost would dominate six products).
     ``grasp_balance`` is this step's latches minus releases and slips.
     """
-    fn = f_contact_W / f_grip_N
+    sf = sigma_force.tolist() if isinstance(sigma_force, np.ndarray) else sigma_force
+    sv = sigma_velocity.tolist() if isinstance(sigma_velocity, np.ndarray) else sigma_velocity
+    force_sq = 0.0
+    for row in f_contact_W:
+        for s_k, f_k in zip(sf, row.tolist() if isinstance(row, np.ndarray) else row):
+            x = f_k / f_grip_N
+            force_sq += s_k * x * x
+    v = v_torso_W.tolist() if isinstance(v_torso_W, np.ndarray) else v_torso_W
+    vel_sq = sv[0] * v[0] * v[0] + sv[1] * v[1] * v[1] + sv[2] * v[2] * v[2]
     return {
         "progress": w.progress * (distance_prev - distance),
         "distance": -w.distance * distance,
-        "contact_force": -w.contact_force * dt_s * float(np.sum(sigma_force * fn * fn)),
-        "torso_velocity": -w.torso_velocity * dt_s * float(sigma_velocity @ (v_torso_W * v_torso_W)),
+        "contact_force": -w.contact_force * dt_s * force_sq,
+        "torso_velocity": -w.torso_velocity * dt_s * vel_sq,
         "grasp": w.grasp * grasp_balance,
         "success": w.success if success else 0.0,
         "failure": -w.failure if failed else 0.0,
