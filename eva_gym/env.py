@@ -9,9 +9,10 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from eva_gym import kernels
 from eva_gym.latch import GraspEvent, GraspLatch
 from eva_gym.rewards import REWARD_TERMS, RewardWeights, reward_terms
-from eva_gym.robot import TORSO_BODY, grasp_site, rpy_to_quat_wxyz
+from eva_gym.robot import TORSO_BODY, arm_first_joint, grasp_site, rpy_to_quat_wxyz
 from eva_gym.scenario import HANDS, Pose, Scenario, ScenarioError, load_scenario
 from eva_gym.scene import build_scene, new_model
 from eva_gym.tasks import TASKS
@@ -20,6 +21,7 @@ from eva_gym.trackers import HandTracker, JointServoTracker
 CONTROL_MODES = ("hand_target", "joint_torque")
 RENDER_MODES = ("human", "rgb_array", "depth_array")
 FAILURES = ("floated_away", "surface_too_close", "diverged")
+_REWARD_KEYS = tuple(f"reward_{k}" for k in REWARD_TERMS)
 _GRASP_BALANCE = {"grasp": 1, "release": -1, "slip": -1}
 NOT_HELD = -2
 """``info["latched"][hand]["graspable"]`` of a free hand (rails are 0.., the surface -1)."""
@@ -44,26 +46,9 @@ OBSERVATION_STRUCTURE = {
 }
 OBS_DIM = sum(OBSERVATION_STRUCTURE.values())
 
-_BADQPOS, _BADQVEL, _BADQACC = (int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
-                                int(mujoco.mjtWarning.mjWARN_BADQACC))
 _DIVERGED_STATE = 1e6
 """A |qvel| (m/s or rad/s) or |qpos| (m) beyond this is physics gone wrong, not a motion."""
-
-
-def _rpy(xmat) -> np.ndarray:
-    """:func:`eva_gym.robot.matrix_to_rpy` of a flat 3x3 matrix, in float arithmetic (per step)."""
-    r = xmat.tolist()
-    s = -r[6]
-    return np.array([math.atan2(r[7], r[8]), math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)),
-                     math.atan2(r[3], r[0])])
-
-
-def _as_slice(idx: np.ndarray):
-    """``idx`` as a slice when it is a contiguous ascending run, else ``idx`` itself."""
-    idx = np.asarray(idx)
-    if idx.size and np.all(np.diff(idx) == 1):
-        return slice(int(idx[0]), int(idx[-1]) + 1)
-    return idx
+_NO_TARGET = np.zeros((0, 3))  # kernels.clip_action without hand targets (joint_torque mode)
 
 
 def _event_dict(e: GraspEvent) -> dict:
@@ -289,19 +274,22 @@ class EvaHandrailEnv(gym.Env):
         self._torque_hi = m.actuator_ctrlrange[self._arm_act, 1].copy()
         self._p_bar = np.stack([r.p_bar_B[h] for h in HANDS])
         self._eps = np.asarray(r.workspace_half_extent_m, dtype=float)
-        self._p_bar_t = [tuple(row) for row in self._p_bar.tolist()]
-        self._eps_t = tuple(self._eps.tolist())
         # contiguous index sets as slices: fancy indexing costs microseconds per call
-        self._arm_act_idx = _as_slice(self._arm_act)
-        self._arm_q_idx = _as_slice(self._arm_q)
-        self._arm_v_idx = _as_slice(self._arm_v)
-        self._jac = np.zeros((3, m.nv))
-        self._qe = np.empty(4)
-        self._sigma_force = np.asarray(self.scenario.weights.force, dtype=float)
-        self._sigma_velocity = np.asarray(self.scenario.weights.torso_velocity, dtype=float)
+        self._arm_act_idx = kernels.as_slice(self._arm_act)
+        self._arm_q_idx = kernels.as_slice(self._arm_q, "robot model: arm qpos addresses")
+        self._arm_v_idx = kernels.as_slice(self._arm_v, "robot model: arm dof addresses")
+        self._arm_j0 = [arm_first_joint(m, r, h) for h in HANDS]  # 7 hinges each (the kernels' layout)
+        self._site_idx = kernels.as_slice(self._site, "robot model: grasp sites")
+        self._scal = np.zeros(6)
+        self._views_of = None  # id of the MjData that _views look into (_bind_views)
+        self._rpy_now = np.zeros(3)
+        self._duration = float(self.scenario.duration)
+        # as float tuples: the reward's sums run in float arithmetic
+        self._sigma_force_t = tuple(float(x) for x in self.scenario.weights.force)
+        self._sigma_velocity_t = tuple(float(x) for x in self.scenario.weights.torso_velocity)
         self._shoulder_body = [m.body(f"{h}_link1").id for h in HANDS]
+        self._shoulder_idx = kernels.as_slice(self._shoulder_body, "robot model: shoulder bodies")
         self._reach_m = self._arm_reach_m()
-        self._setup_graspables()
 
         self.tracker: HandTracker | None = None
         if control_mode == "hand_target":
@@ -312,6 +300,7 @@ class EvaHandrailEnv(gym.Env):
         else:
             self.action_space = spaces.Box(-1.0, 1.0, (16,), np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float64)
+        self._action = np.zeros(self.action_space.shape[0])
         self.observation_structure = {}
         i = 0
         for k, n in OBSERVATION_STRUCTURE.items():
@@ -319,6 +308,7 @@ class EvaHandrailEnv(gym.Env):
             i += n
 
         self.latch = GraspLatch(m, self.data, self.scenario, r)
+        self._setup_graspables()
         self._goal_pos0 = r.torso_position_W(self.scenario.goal, self.scenario.surface)
         self._goal_rpy0 = np.asarray(self.scenario.goal.rpy, dtype=float)
         self._goal_pos = self._goal_pos0.copy()
@@ -327,7 +317,6 @@ class EvaHandrailEnv(gym.Env):
         self._p_target = self._p_bar.copy()
         self._prev_cmd = np.zeros(2, dtype=bool)
         self.latched = np.zeros(2, dtype=bool)
-        self.rail_dist_m = np.zeros(2)
 
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
@@ -369,44 +358,21 @@ class EvaHandrailEnv(gym.Env):
         return float(np.linalg.norm(d.site_xpos[self._site[0]] - d.xpos[self._shoulder_body[0]]))
 
     def _setup_graspables(self) -> None:
-        sc = self.scenario
-        self._rails = []  # (a, b - a, 1 / |b - a|^2) per rail axis, world, as floats
-        for rail in sc.handrails:
-            a, b = rail.axis_W(sc.surface)
-            ab = b - a
-            self._rails.append((*a.tolist(), *ab.tolist(), 1.0 / float(ab @ ab)))
-        surf = sc.surface
-        n = surf.normal_at()
-        self._surf_n_t = tuple(n.tolist())
-        self._surf_base_t = tuple((np.array([0.0, 0.0, surf.height]) + surf.standoff * n).tolist())
-        self._surf_graspable = surf.graspable
+        # the latch owns the grasp geometry: the env's per-step queries use its arrays
+        self._rails, self._surf, self._surf_graspable = self.latch.rails, self.latch.surf, self.latch.surf_graspable
+        self._near_q = np.zeros((2, 3))
+        self.rail_dist_m = np.zeros(2)  # each hand's distance to its nearest graspable, m (updated in place)
 
     def nearest_points_W(self, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest graspable point (n, 3) and distance (n,) for each row of ``p_W``, world, m.
 
         The same geometry as :func:`eva_gym.latch.nearest_graspable` (a test checks they agree),
-        in plain float arithmetic: for a few hands and rails that is ~5x faster than numpy, and
-        the per-step budget is tens of microseconds.
+        compiled (:func:`eva_gym.kernels.nearest_points`): the per-step budget is microseconds.
         """
-        out_q, out_d = [], []
-        for px, py, pz in p_W.tolist():
-            best_d2, best = math.inf, (0.0, 0.0, 0.0)
-            for ax, ay, az, bx, by, bz, inv in self._rails:
-                t = ((px - ax) * bx + (py - ay) * by + (pz - az) * bz) * inv
-                t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-                qx, qy, qz = ax + t * bx, ay + t * by, az + t * bz
-                d2 = (px - qx) ** 2 + (py - qy) ** 2 + (pz - qz) ** 2
-                if d2 < best_d2:
-                    best_d2, best = d2, (qx, qy, qz)
-            dist = math.sqrt(best_d2)
-            if self._surf_graspable:
-                nx, ny, nz = self._surf_n_t
-                h = (px - self._surf_base_t[0]) * nx + (py - self._surf_base_t[1]) * ny + (pz - self._surf_base_t[2]) * nz
-                if abs(h) < dist:
-                    dist, best = abs(h), (px - h * nx, py - h * ny, pz - h * nz)
-            out_q.append(best)
-            out_d.append(dist)
-        return np.array(out_q).reshape(-1, 3), np.array(out_d)
+        p = np.ascontiguousarray(p_W, dtype=float).reshape(-1, 3)
+        q, dist, ids, arcs = np.empty_like(p), np.empty(len(p)), np.empty(len(p), np.int64), np.empty(len(p))
+        kernels.nearest_points(p, self._rails, self._surf, self._surf_graspable, q, dist, ids, arcs)
+        return q, dist
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -481,28 +447,26 @@ class EvaHandrailEnv(gym.Env):
         return self.tracker is not None and not self.tracker.per_physics_step
 
     def _check_action(self, action) -> list[float]:
-        a = np.asarray(action, dtype=np.float64)
+        """The action clipped to [-1, 1] (documented), as floats; a wrong shape or a NaN / inf raises.
+
+        In ``hand_target`` mode this also writes the hands' targets into ``self._p_target``."""
+        a = action if isinstance(action, np.ndarray) else np.asarray(action, dtype=np.float64)
         n = self.action_space.shape[0]
-        if a.shape == (n,):
-            # per step: float arithmetic on the list beats numpy's per-call overhead on 8 entries
-            v = a.tolist()
-            if all(map(math.isfinite, v)):
-                return [-1.0 if x < -1.0 else (1.0 if x > 1.0 else x) for x in v]  # documented clip
         if a.shape != (n,):
             raise ValueError(f"action: expected shape ({n},) for control_mode={self.control_mode!r}, got {a.shape}")
-        if not np.isfinite(a).all():
-            bad = np.flatnonzero(~np.isfinite(a)).tolist()
+        if a.dtype.kind not in "fiub":
+            raise ValueError(f"action: expected a numeric array, got dtype {a.dtype}")
+        out = self._action
+        bad = kernels.clip_action(a, out, self._p_bar, self._eps, self._p_target if self.tracker is not None else _NO_TARGET)
+        if bad >= 0:
+            bad = np.flatnonzero(~np.isfinite(np.asarray(a, dtype=np.float64))).tolist()
             raise ValueError(f"action: non-finite value at index {bad} ({a[bad].tolist()}); every entry must be finite")
-        raise AssertionError("unreachable")
+        return out.tolist()
 
     def step(self, action):
         a = self._check_action(action)
         m, d = self.model, self.data
         if self.control_mode == "hand_target":
-            (bl0, bl1, bl2), (br0, br1, br2) = self._p_bar_t
-            e0, e1, e2 = self._eps_t
-            self._p_target = np.array([[bl0 + e0 * a[0], bl1 + e1 * a[1], bl2 + e2 * a[2]],
-                                       [br0 + e0 * a[4], br1 + e1 * a[5], br2 + e2 * a[6]]])
             cmd = (a[3] > 0.0, a[7] > 0.0)
         else:
             cmd = (a[14] > 0.0, a[15] > 0.0)
@@ -530,17 +494,17 @@ class EvaHandrailEnv(gym.Env):
         failure = self._failure()
         success = failure is None and self.task.is_success(self)
         wrench = self.latch.wrench_W
-        f_contact = np.concatenate((wrench["left"][:3], wrench["right"][:3])).reshape(2, 3)
         terms = reward_terms(self.reward_weights, distance_prev=dist_prev, distance=self._goal_distance,
-                             f_contact_W=f_contact, sigma_force=self._sigma_force, f_grip_N=self.robot.grip_force_limit_N,
-                             v_torso_W=d.qvel[0:3], sigma_velocity=self._sigma_velocity, dt_s=self.dt,
+                             f_contact_W=(wrench["left"][:3], wrench["right"][:3]), sigma_force=self._sigma_force_t,
+                             f_grip_N=self.robot.grip_force_limit_N,
+                             v_torso_W=d.qvel[0:3], sigma_velocity=self._sigma_velocity_t, dt_s=self.dt,
                              grasp_balance=sum(_GRASP_BALANCE.get(e.kind, 0) for e in events),
                              success=success, failed=failure is not None)
         if self._diverged:  # the step's distance change is meaningless after a blow-up
             terms["progress"] = 0.0
         reward = float(sum(terms.values()))
         terminated = success or failure is not None
-        truncated = (not terminated) and d.time >= self.scenario.duration - 1e-9
+        truncated = (not terminated) and d.time >= self._duration - 1e-9
         if self.render_mode == "human":
             self.render()
         return self._obs.copy(), reward, terminated, truncated, self._info(events, failure, success, terms)
@@ -569,19 +533,14 @@ class EvaHandrailEnv(gym.Env):
 
     def _bad_state_warnings(self) -> int:
         """How often MuJoCo flagged a bad qpos, qvel or qacc (and reset the data) so far."""
-        n = self.data.warning.number
-        return int(n[_BADQPOS] + n[_BADQVEL] + n[_BADQACC])
+        return kernels.bad_state_warnings(self.data.warning.number)
 
     def _check_diverged(self) -> bool:
         """A blow-up: MuJoCo's own check fired (it resets mjData) or the state is huge / NaN."""
-        if self._bad_state_warnings() != self._warn0:
-            return True
-        d = self.data
-        # max(map(abs, ...)) on lists: the same value as np.abs(...).max() at a fraction of the cost;
-        # a NaN anywhere must count, and Python's max skips NaN unless first: check the sums too
-        qv, qp = d.qvel.tolist(), d.qpos[0:3].tolist()
-        s = max(map(abs, qv)) + max(map(abs, qp))
-        return not (s < _DIVERGED_STATE and math.isfinite(sum(qv) + sum(qp)))
+        if self._views_of != id(self.data):
+            self._bind_views()
+        qvel, qpos_root, warnings = self._div_views
+        return kernels.diverged(qvel, qpos_root, warnings, self._warn0, _DIVERGED_STATE)
 
     def _observe(self) -> None:
         m, d, o = self.model, self.data, self._obs
@@ -591,57 +550,47 @@ class EvaHandrailEnv(gym.Env):
             np.clip(d.qvel, -_DIVERGED_STATE, _DIVERGED_STATE, out=d.qvel)
             np.clip(d.qpos[0:3], -_DIVERGED_STATE, _DIVERGED_STATE, out=d.qpos[0:3])
             mujoco.mj_forward(m, d)
-        R = d.xmat[self._torso].reshape(3, 3)
-        p = d.xpos[self._torso]
+        if self._views_of != id(d):
+            self._bind_views()
+        R, p, xquat, qvel, qpos_arm, qvel_arm, sites, xaxis, xanchor, shoulders = self._views
         holds = self.latch.holds
-        self.latched[:] = (holds["left"] is not None, holds["right"] is not None)
+        l0, l1 = holds["left"] is not None, holds["right"] is not None
+        self.latched[0], self.latched[1] = l0, l1
+        t_left = 1.0 - d.time / self._duration
+        scal = self._scal
+        kernels.observe(o, p, R, xquat, self._goal_pos, self._goal_quat, qvel, qpos_arm, qvel_arm, sites, xaxis,
+                        xanchor, self._arm_j0[0], self._arm_j0[1], self._rails, self._surf, self._surf_graspable,
+                        shoulders, l0, l1, t_left if t_left >= 1e-9 else 0.0,  # float time: T reached
+                        self._near_q, self.rail_dist_m, scal, self._rpy_now)
+        (self.position_error_m, self.angle_error_rad, self.speed_mps, self.angular_speed_radps,
+         self._height_m, self._shoulder_dist_m) = scal.tolist()
 
-        dp = p - self._goal_pos
-        o[0:3] = dp
-        q = d.xquat[self._torso]
-        qe = self._qe
-        mujoco.mju_negQuat(qe, self._goal_quat)
-        mujoco.mju_mulQuat(qe, qe, q)
-        mujoco.mju_quat2Vel(o[3:6], qe, 1.0)  # rotation vector of R_goal^T R
-        o[6:12] = d.qvel[0:6]
-        o[12:26] = d.qpos[self._arm_q_idx]
-        qd = d.qvel[self._arm_v]  # a gather, not a view: the matmuls below must see the same layout
-        o[26:40] = qd
-        sites = d.site_xpos[self._site]
-        pb = (sites - p) @ R  # rows: R^T (p_site - p)
-        o[40:46] = pb.ravel()
-        for i in range(2):
-            mujoco.mj_jacSite(m, d, self._jac, None, self._site[i])
-            o[46 + 3 * i : 49 + 3 * i] = (self._jac[:, self._dadr[i]] @ qd[7 * i : 7 * i + 7]) @ R
-        o[52:54] = self.latched
-        q_W, dist = self.nearest_points_W(sites)
-        qb = (q_W - p) @ R
-        o[54:60] = qb.ravel()
-        o[60:66] = (qb - pb).ravel()
-        o[66] = max(0.0, 1.0 - d.time / self.scenario.duration)
-        if o[66] < 1e-9:  # float time: T reached
-            o[66] = 0.0
-        self.rail_dist_m = dist
-        self.p_torso_W = p
-        self.position_error_m = float(np.sqrt(dp @ dp))
-        self.angle_error_rad = float(np.sqrt(o[3:6] @ o[3:6]))
-        v = d.qvel[0:3]
-        w = d.qvel[3:6]
-        self.speed_mps = float(np.sqrt(v @ v))
-        self.angular_speed_radps = float(np.sqrt(w @ w))
+    def _bind_views(self) -> None:
+        """Views into ``self.data``'s arrays for :meth:`_observe`, made once (slicing costs ~1 us a
+        call). Keyed on ``id(self.data)``; :meth:`__getstate__` drops them for copies and pickles."""
+        d = self.data
+        self._views = (d.xmat[self._torso].reshape(3, 3), d.xpos[self._torso], d.xquat[self._torso], d.qvel,
+                       d.qpos[self._arm_q_idx], d.qvel[self._arm_v_idx], d.site_xpos[self._site_idx], d.xaxis,
+                       d.xanchor, d.xpos[self._shoulder_idx])
+        self._div_views = (d.qvel, d.qpos[0:3], d.warning.number)
+        self.p_torso_W = self._views[1]  # torso position, world, m (a live view)
+        self._views_of = id(d)
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_views", None)
+        state.pop("_div_views", None)
+        state["_views_of"] = None
+        return state
 
     def _failure(self) -> str | None:
+        """From the last :meth:`_observe`: the failure this step ends in, or None."""
         if self._diverged:
             return "diverged"
-        p = self.p_torso_W
-        h = p[2] - self.scenario.surface.height_at(p[0], p[1])
-        if h < self.robot.safety_distance_m:
+        if self._height_m < self.robot.safety_distance_m:
             return "surface_too_close"
-        if not self.latched.any():
-            shoulders = self.data.xpos[self._shoulder_body]
-            _, dist = self.nearest_points_W(shoulders)
-            if dist.min() > self._reach_m:
-                return "floated_away"
+        if not (self.latched[0] or self.latched[1]) and self._shoulder_dist_m > self._reach_m:
+            return "floated_away"
         return None
 
     def _info(self, events, failure, success, terms) -> dict:
@@ -657,11 +606,13 @@ class EvaHandrailEnv(gym.Env):
                         for h in HANDS},
             "wrench_W": {h: self.latch.wrench_W[h].copy() for h in HANDS},
             "torso_position_W": self.p_torso_W.copy(),
-            "torso_rpy": _rpy(self.data.xmat[self._torso]),
+            "torso_rpy": self._rpy_now.copy(),
             "goal_distance": self._goal_distance,
         }
-        for k in REWARD_TERMS:
-            info[f"reward_{k}"] = 0.0 if terms is None else terms[k]
+        if terms is None:
+            info.update(dict.fromkeys(_REWARD_KEYS, 0.0))
+        else:
+            info.update(zip(_REWARD_KEYS, [terms[k] for k in REWARD_TERMS]))
         return info
 
     # ------------------------------------------------------------------ rendering

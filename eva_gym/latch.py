@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from eva_gym import kernels
 from eva_gym.robot import RobotInfo, TORSO_BODY, grasp_site, hand_body
 from eva_gym.scenario import HANDS, Scenario
 
@@ -70,6 +71,23 @@ def nearest_graspable(scenario: Scenario, p_W) -> GraspPoint | None:
     return best
 
 
+def graspable_arrays(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The scenario's graspables as the compiled queries take them (:mod:`eva_gym.kernels`):
+    ``rails`` (n, 8) = a, b - a, 1 / |b - a|^2, |b - a| per rail axis (world); ``surf`` (9,) = unit
+    normal, a point of the grasp plane (at the standoff), h, slope_x, slope_y; whether the surface
+    is graspable."""
+    rails = []
+    for rail in scenario.handrails:
+        a, b = rail.axis_W(scenario.surface)
+        ab = b - a
+        rails.append([*a, *ab, 1.0 / float(ab @ ab), float(np.linalg.norm(ab))])
+    surf = scenario.surface
+    n = surf.normal_at()
+    plane = np.array([0.0, 0.0, surf.height]) + surf.standoff * n
+    return (np.array(rails, dtype=float).reshape(-1, 8),
+            np.concatenate((n, plane, [surf.height, surf.slope[0], surf.slope[1]])), bool(surf.graspable))
+
+
 @dataclass
 class Hold:
     """What a latched hand holds."""
@@ -114,24 +132,16 @@ class GraspLatch:
         self._torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
         if min(self._eq.values()) < 0:
             raise ValueError("model has no grasp welds: build it with eva_gym.scene.build_scene")
-        self._efc_mask = np.zeros(0)
         self._qfrc = np.zeros(m.nv)
         # efc rows come equality first, in eq-id order; a weld has 6 rows
-        self._eq_lower = {h: [self._eq[g] for g in HANDS if self._eq[g] < self._eq[h]] for h in HANDS}
+        self._eq_ids = np.array([self._eq[h] for h in HANDS], dtype=np.int64)
+        self._site_idx = kernels.as_slice([self._site[h] for h in HANDS], "robot model: grasp sites")
         self._dense = not mujoco.mj_isSparse(m)
         self._only_welds = m.neq == len(HANDS) and all(m.eq_type[self._eq[h]] == mujoco.mjtEq.mjEQ_WELD for h in HANDS)
-        # rail axes as floats (a, b - a, |b - a|^2, |b - a|): the per-step grasp test in plain arithmetic
-        sc = self.scenario
-        self._rails = []
-        for rail in sc.handrails:
-            a, b = rail.axis_W(sc.surface)
-            ab = b - a
-            self._rails.append((*a.tolist(), *ab.tolist(), float(ab @ ab), float(np.linalg.norm(ab))))
-        n = sc.surface.normal_at()
-        self._surf = (tuple(n.tolist()), tuple((np.array([0.0, 0.0, sc.surface.height]) + sc.surface.standoff * n).tolist())) \
-            if sc.surface.graspable else None
+        self.rails, self.surf, self.surf_graspable = graspable_arrays(self.scenario)
+        self._nq, self._nd = np.zeros((1, 3)), np.zeros(1)
+        self._ni, self._ns = np.zeros(1, np.int64), np.zeros(1)
         self._vel = np.zeros(6)
-        self._cross = np.zeros(3)
 
     # ------------------------------------------------------------------ queries
     def is_latched(self, hand: str) -> bool:
@@ -170,22 +180,11 @@ class GraspLatch:
         return GraspEvent(hand, "grasp", t, hit.graspable, hit.point_W)
 
     def _nearest(self, p_W: np.ndarray) -> GraspPoint | None:
-        """:func:`nearest_graspable` with the rails cached, in float arithmetic (called per step)."""
-        px, py, pz = p_W.tolist()
-        best = None
-        for i, (ax, ay, az, bx, by, bz, ab2, ab_len) in enumerate(self._rails):
-            t = ((px - ax) * bx + (py - ay) * by + (pz - az) * bz) / ab2
-            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-            qx, qy, qz = ax + t * bx, ay + t * by, az + t * bz
-            dist = math.sqrt((px - qx) ** 2 + (py - qy) ** 2 + (pz - qz) ** 2)
-            if best is None or dist < best[1]:
-                best = (i, dist, (qx, qy, qz), t * ab_len)
-        if self._surf is not None:
-            (nx, ny, nz), (bx, by, bz) = self._surf
-            h = (px - bx) * nx + (py - by) * ny + (pz - bz) * nz
-            if best is None or abs(h) < best[1]:
-                best = (SURFACE_ID, abs(h), (px - h * nx, py - h * ny, pz - h * nz), 0.0)
-        return None if best is None else GraspPoint(best[0], np.array(best[2]), best[1], best[3])
+        """:func:`nearest_graspable` on the cached graspables, compiled (called per step)."""
+        kernels.nearest_points(p_W.reshape(1, 3), self.rails, self.surf, self.surf_graspable,
+                               self._nq, self._nd, self._ni, self._ns)
+        i = int(self._ni[0])
+        return None if i == -2 else GraspPoint(i, self._nq[0].copy(), float(self._nd[0]), float(self._ns[0]))
 
     def release(self, hand: str, kind: str = "release", reason: str = "") -> GraspEvent | None:
         """Free ``hand``; None if it was not latched."""
@@ -219,65 +218,67 @@ class GraspLatch:
     # ------------------------------------------------------------------ per-step readout
     def update(self, dt: float | None = None) -> list[GraspEvent]:
         """After ``mj_step``: read each held hand's wrench, release it if it slips; events."""
+        held = (self.holds["left"] is not None, self.holds["right"] is not None)
+        if not (held[0] or held[1]):
+            return []
         dt = self.model.opt.timestep if dt is None else dt
+        w, loads = self._read_wrenches(held)
         events: list[GraspEvent] = []
-        for hand in HANDS:
-            h = self.holds[hand]
-            if h is None:
+        r = self.robot
+        for i, hand in enumerate(HANDS):
+            if not held[i]:
                 continue
-            w = self._read_wrench(hand)
-            self.wrench_W[hand] = w
-            fx, fy, fz, tx, ty, tz = w.tolist()
-            f, tau = math.sqrt(fx * fx + fy * fy + fz * fz), math.sqrt(tx * tx + ty * ty + tz * tz)
-            if f > self.robot.grip_force_limit_N or tau > self.robot.grip_torque_limit_Nm:
+            h = self.holds[hand]
+            self.wrench_W[hand] = w[i]
+            f, tau = loads[i]
+            if f > r.grip_force_limit_N or tau > r.grip_torque_limit_Nm:
                 h.over_limit_s += dt
-                if h.over_limit_s > self.robot.grip_slip_time_s + 1e-12:
-                    events.append(self.release(hand, "slip",
-                                               f"load {f:.1f} N, {tau:.2f} N m over the grip rating "
-                                               f"({self.robot.grip_force_limit_N} N, {self.robot.grip_torque_limit_Nm} N m)"))
+                if h.over_limit_s > r.grip_slip_time_s + 1e-12:
+                    events.append(self.release(hand, "slip", f"load {f:.1f} N, {tau:.2f} N m over the grip rating "
+                                                             f"({r.grip_force_limit_N} N, {r.grip_torque_limit_Nm} N m)"))
             else:
                 h.over_limit_s = 0.0
         return events
 
     def _read_wrench(self, hand: str) -> np.ndarray:
-        """Wrench [f; tau] on the hand from its weld, world frame, torque about the grasp site.
+        """Wrench [f; tau] on ``hand`` from its weld, world frame, torque about the grasp site (6,)."""
+        i = HANDS.index(hand)
+        return self._read_wrenches((i == 0, i == 1))[0][i]
+
+    def _read_wrenches(self, held) -> tuple[np.ndarray, list[tuple[float, float]]]:
+        """Wrenches (2, 6) [f; tau] on the hands whose ``held`` flag is set (zeros for the others),
+        world frame, torque about the grasp site, and their loads (|f|, |tau|) per hand.
 
         Valid right after mj_step: efc_* and the kinematics (xpos, xmat, site_xpos) then all
         describe the state at the start of the step. The weld's generalized force on the torso's
         free joint is J^T f restricted to the base: [f_W; R^T (tau_O + (p - o) x f)] for a wrench
         acting at p, with o the torso origin. Solving that 6x6 relation gives the wrench exactly.
+        The common case is :func:`eva_gym.kernels.weld_wrenches` (the weld's own 6 rows); any other
+        model or row layout takes ``mj_mulJacTVec`` over every row.
         """
         m, d = self.model, self.data
+        w, loads = np.zeros((2, 6)), np.zeros((2, 2))
         nefc = d.nefc
         if nefc == 0:
-            return np.zeros(6)
+            return w, loads.tolist()
+        miss = 3
         if self._dense and self._only_welds:
-            # the weld's 6 rows follow those of the active welds with lower ids; J^T f over just
-            # them (the other rows carry zero force) is the same sum, 6 rows instead of nefc
-            eq = self._eq[hand]
-            eq_active = d.eq_active
-            r0 = 6 * sum(1 for e in self._eq_lower[hand] if eq_active[e])
-            efc_id = d.efc_id
-            if r0 + 6 <= nefc and efc_id[r0] == eq and efc_id[r0 + 5] == eq and d.efc_type[r0] == _EQUALITY:
-                nv = m.nv
-                mujoco.mju_mulMatTVec(self._qfrc, d.efc_J[r0 * nv:(r0 + 6) * nv].reshape(6, nv), d.efc_force[r0:r0 + 6])
-                return self._wrench_from_qfrc(hand)
-        rows = (d.efc_type[:nefc] == _EQUALITY) & (d.efc_id[:nefc] == self._eq[hand])
-        if not rows.any():
-            return np.zeros(6)
-        force = np.where(rows, d.efc_force[:nefc], 0.0)
-        mujoco.mj_mulJacTVec(m, d, self._qfrc, force)
-        return self._wrench_from_qfrc(hand)
+            miss = kernels.weld_wrenches(w, loads, held[0], held[1], self._eq_ids, d.eq_active, nefc, d.efc_id,
+                                         d.efc_type, d.efc_J, d.efc_force, _EQUALITY, d.xmat[self._torso].reshape(3, 3),
+                                         d.xpos[self._torso], d.site_xpos[self._site_idx], self._qfrc)
+        for i, hand in enumerate(HANDS):
+            if held[i] and miss & (1 << i):
+                rows = (d.efc_type[:nefc] == _EQUALITY) & (d.efc_id[:nefc] == self._eq[hand])
+                if rows.any():
+                    mujoco.mj_mulJacTVec(m, d, self._qfrc, np.where(rows, d.efc_force[:nefc], 0.0))
+                    w[i] = self._wrench_from_qfrc(hand)
+                    loads[i] = np.linalg.norm(w[i, :3]), np.linalg.norm(w[i, 3:])
+        return w, loads.tolist()
 
     def _wrench_from_qfrc(self, hand: str) -> np.ndarray:
         """[f_W; tau_W about the grasp site] from the weld's generalized force on the free joint."""
         d = self.data
-        R = d.xmat[self._torso].reshape(3, 3)
-        o = d.xpos[self._torso]
-        p = d.site_xpos[self._site[hand]]
         w = np.empty(6)
-        w[0:3] = self._qfrc[0:3]
-        # mju_cross: np.cross costs ~50 us a call, more than the rest of the readout together
-        mujoco.mju_cross(self._cross, p - o, w[0:3])
-        w[3:6] = R @ self._qfrc[3:6] - self._cross
+        kernels.wrench_from_qfrc(w, self._qfrc, d.xmat[self._torso].reshape(3, 3), d.xpos[self._torso],
+                                 d.site_xpos[self._site[hand]])
         return w

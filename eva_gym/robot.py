@@ -180,3 +180,15 @@ def matrix_to_rpy(R) -> np.ndarray:
     roll = np.arctan2(R[2, 1], R[2, 2])
     yaw = np.arctan2(R[1, 0], R[0, 0])
     return np.array([roll, pitch, yaw])
+
+
+def arm_first_joint(model: mujoco.MjModel, robot: RobotInfo, hand: str) -> int:
+    """Joint id of ``hand``'s shoulder joint, after checking what the compiled kernels assume:
+    the arm is 7 hinge joints with contiguous ids and contiguous dofs (MuJoCo's tree order)."""
+    dofs = np.asarray(robot.dof_adr[hand])
+    joints = model.dof_jntid[dofs]
+    if not (np.array_equal(dofs, np.arange(dofs[0], dofs[0] + 7)) and np.array_equal(joints, np.arange(joints[0], joints[0] + 7))
+            and np.all(model.jnt_type[joints] == mujoco.mjtJoint.mjJNT_HINGE)):
+        raise ValueError(f"robot model: the {hand} arm must be 7 hinge joints with contiguous ids and dofs, "
+                         f"got dofs {dofs.tolist()}, joints {joints.tolist()}, types {model.jnt_type[joints].tolist()}")
+    return int(joints[0])

@@ -32,13 +32,8 @@ import math
 import mujoco
 import numpy as np
 
-try:  # the gufunc behind np.linalg.solve: the same LAPACK call without ~8 us of Python checks
-    from numpy.linalg import _umath_linalg as _ulinalg
-    _solve = lambda a, b: _ulinalg.solve(a, b, signature="dd->d")  # noqa: E731
-except (ImportError, AttributeError):  # pragma: no cover
-    _solve = np.linalg.solve
-
-from eva_gym.robot import TORSO_BODY, RobotInfo, grasp_site, hand_body
+from eva_gym import kernels
+from eva_gym.robot import TORSO_BODY, RobotInfo, arm_first_joint, grasp_site, hand_body
 from eva_gym.scenario import HANDS
 
 
@@ -177,16 +172,12 @@ class JointServoTracker:
         self._lo = np.concatenate([robot.joint_range_rad[h][:, 0] for h in HANDS])
         self._hi = np.concatenate([robot.joint_range_rad[h][:, 1] for h in HANDS])
         self._hand_body = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, hand_body(h)) for h in HANDS]
-        self._jac = np.zeros((2, 2, 3, model.nv))  # hand, (position, rotation), world axis, dof
-        dadr = [robot.dof_adr[h] for h in HANDS]
-        # arm dofs are contiguous in MuJoCo's tree order: slices, not fancy indexing
-        self._cols = [slice(int(a[0]), int(a[-1]) + 1) if np.all(np.diff(a) == 1) else a for a in dadr]
+        self._j0 = [arm_first_joint(model, robot, h) for h in HANDS]
+        self._site_idx = kernels.as_slice(self._site, "robot model: grasp sites")
+        self._hand_idx = kernels.as_slice(self._hand_body, "robot model: hand bodies")
         self._e = np.zeros((2, 6))
         self._lam2 = np.eye(6) * self.ik_damping_m ** 2
-        self._jac_views = [(self._jac[i, 0], self._jac[i, 1]) for i in range(2)]
-        self._Jraw = np.zeros((2, 2, 3, 7))  # the arm columns of _jac, gathered
-        self._qsl = _contiguous(self._qadr)
-        self._max_e2 = self.max_error_m ** 2
+        self._qsl = kernels.as_slice(self._qadr, "robot model: arm qpos addresses")
         # task weights per row: position 1, tilt and rotation about z tilt_weight_m; the z row of
         # a hand holding its yaw is hold_yaw_weight_m (rewritten only when a hold starts or ends)
         self._w = np.ones((2, 6, 1))
@@ -194,46 +185,37 @@ class JointServoTracker:
         self._e[:, 5] = 0.0
         self._yaw_hold = [0.0, 0.0]  # psi held per hand (valid while _yaw_on)
         self._yaw_on = [False, False]  # whether the hand's yaw is held
+        self._views_of = None  # id of the MjData the cached views below look into
+
+    def _bind(self, data) -> None:
+        """Views into ``data``'s arrays, made once per MjData (slicing costs ~1 us a call). Keyed
+        on ``id(data)``: a deep copy of the tracker gets new arrays, not views, and rebinds."""
+        self._views = (data.xmat[self._torso].reshape(3, 3), data.site_xpos[self._site_idx],
+                       data.xpos[self._torso], data.xmat[self._hand_idx], data.xaxis, data.xanchor,
+                       data.qpos[self._qsl])
+        self._views_of = id(data)
+
+    def __getstate__(self):  # copies and pickles rebind: views into the old MjData would be stale
+        state = dict(self.__dict__)
+        state.pop("_views", None)
+        state["_views_of"] = None
+        return state
 
     def __call__(self, model, data, p_target_B, latched):
-        """Joint angle references (14,), rad, for the servos configured in :meth:`reset`."""
-        R = data.xmat[self._torso].reshape(3, 3)
-        e = self._e
-        e[:, :3] = p_target_B - (data.site_xpos[self._site] - data.xpos[self._torso]) @ R  # torso frame
-        # the clip in float arithmetic: two 3-vectors, numpy's per-call cost dominates
-        (a0, a1, a2, *_), (b0, b1, b2, *_) = e.tolist()
-        n2 = (a0 * a0 + a1 * a1 + a2 * a2, b0 * b0 + b1 * b1 + b2 * b2)
-        if max(n2) > self._max_e2:
-            for i in range(2):
-                k = self.max_error_m / math.sqrt(max(n2[i], 1e-24))
-                if k < 1.0:
-                    e[i, :3] *= k
-        # tilt task: the gripper axis (hand z) parallel to the torso's z;
-        # two held points alone leave the torso free to pitch about the line between the hands.
-        # axis x (0, 0, 1) written out: np.cross costs ~50 us a call.
-        axis_B = data.xmat[self._hand_body][:, 2::3] @ R  # rows: R^T (hand z axis in world)
-        e[:, 3] = axis_B[:, 1] * self.tilt_weight_m
-        e[:, 4] = -axis_B[:, 0] * self.tilt_weight_m
+        """Joint angle references (14,), rad, for the servos configured in :meth:`reset`.
+
+        The arithmetic is :func:`eva_gym.kernels.dls_ik` (compiled); the yaw task's row of ``e``
+        is set here first when the yaw hold is on.
+        """
+        if self._views_of != id(data):
+            self._bind(data)
+        R, sites, p, hand_xmat, xaxis, xanchor, q = self._views
         if self.hold_yaw_weight_m > 0.0:
             self._yaw_task(data, R, latched)
-        jac = self._jac
-        (jp0, jr0), (jp1, jr1) = self._jac_views
-        mujoco.mj_jacSite(model, data, jp0, jr0, self._site[0])
-        mujoco.mj_jacSite(model, data, jp1, jr1, self._site[1])
-        Jraw = self._Jraw
-        Jraw[0] = jac[0, :, :, self._cols[0]]
-        Jraw[1] = jac[1, :, :, self._cols[1]]
-        J = (R.T @ Jraw).reshape(2, 6, 7)  # (2, 2, 3, 7): hand, (position, rotation), torso axis, joint
-        J *= self._w
-        Jt = J.transpose(0, 2, 1)
-        q = data.qpos[self._qsl].reshape(2, 7)
-        z = self.null_gain * (self._q_nom - q)
-        # dq = J^T A (e - J z) + z, A = (J J^T + lambda^2 I)^-1: the damped step towards e plus the
-        # nominal-posture pull z with its task-space part removed (approximately, A being damped)
-        y = e - (J @ z[:, :, None])[:, :, 0]
-        dq = (Jt @ _solve(J @ Jt + self._lam2, y[:, :, None]))[:, :, 0] + z
-        out = (q + dq).ravel()
-        np.clip(out, self._lo, self._hi, out=out)
+        out = np.empty(14)
+        kernels.dls_ik(self._e, R, sites, p, hand_xmat, xaxis, xanchor, self._j0[0], self._j0[1], self._w,
+                       self._lam2, p_target_B, q, self._q_nom, self._lo, self._hi, self.max_error_m,
+                       self.tilt_weight_m, self.null_gain, out)
         return out
 
     def relative_yaw(self, data) -> np.ndarray:
@@ -267,14 +249,6 @@ class JointServoTracker:
                 self._w[i, 5] = self.tilt_weight_m
                 self._yaw_on[i] = False
                 e[i, 5] = 0.0
-
-
-def _contiguous(idx):
-    """``idx`` as a slice when it is a contiguous ascending run (a view, no gather), else itself."""
-    idx = np.asarray(idx)
-    if idx.size and np.all(np.diff(idx) == 1):
-        return slice(int(idx[0]), int(idx[-1]) + 1)
-    return idx
 
 
 class CartesianImpedanceTracker:

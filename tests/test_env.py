@@ -522,13 +522,16 @@ def test_memory_flat_over_100k_steps():
     assert rss_mb() - before < 20.0
 
 
-def test_fast_rpy_matches_robot_convention():
-    from eva_gym.env import _rpy
-    from eva_gym.robot import matrix_to_rpy, rpy_to_matrix
+def test_info_rpy_matches_robot_convention():
+    from eva_gym.robot import matrix_to_rpy
 
-    for rpy in np.random.default_rng(0).uniform(-1.5, 1.5, (200, 3)):
-        M = rpy_to_matrix(rpy)
-        np.testing.assert_allclose(_rpy(M.ravel()), matrix_to_rpy(M), atol=1e-14)
+    env = gym.make("EvaHandrail-v0")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    for _ in range(20):
+        info = env.step(env.action_space.sample())[4]
+        u = env.unwrapped
+        np.testing.assert_allclose(info["torso_rpy"], matrix_to_rpy(u.data.xmat[u.torso_body_id]), atol=1e-14)
 
 
 def test_refused_grasp_reported_on_rising_edge_only():
