@@ -498,7 +498,7 @@ class EvaHandrailEnv(gym.Env):
                              f_contact_W=(wrench["left"][:3], wrench["right"][:3]), sigma_force=self._sigma_force_t,
                              f_grip_N=self.robot.grip_force_limit_N,
                              v_torso_W=d.qvel[0:3], sigma_velocity=self._sigma_velocity_t, dt_s=self.dt,
-                             grasp_balance=sum(_GRASP_BALANCE.get(e.kind, 0) for e in events),
+                             grasp_balance=sum(_GRASP_BALANCE.get(e.kind, 0) for e in events) if events else 0,
                              success=success, failed=failure is not None)
         if self._diverged:  # the step's distance change is meaningless after a blow-up
             terms["progress"] = 0.0

@@ -93,6 +93,16 @@ def nearest_points(p_W, rails, surf, surf_on, out_q, out_d, out_i, out_s):
 
 
 @_jit
+def nearest_point(p, rails, surf, surf_on, out_q):
+    """:func:`nearest_points` for one point ``p`` (3,): the point into ``out_q`` (3,), and
+    (graspable id, distance, arc length) returned as Python numbers."""
+    q, dist, ids, arcs = np.empty((1, 3)), np.empty(1), np.empty(1, np.int64), np.empty(1)
+    nearest_points(p.reshape(1, 3), rails, surf, surf_on, q, dist, ids, arcs)
+    out_q[0], out_q[1], out_q[2] = q[0, 0], q[0, 1], q[0, 2]
+    return ids[0], dist[0], arcs[0]
+
+
+@_jit
 def _to_body(v0, v1, v2, R, a):
     """Row ``a`` of R^T v: the component of a world vector along body axis ``a``."""
     return v0 * R[0, a] + v1 * R[1, a] + v2 * R[2, a]

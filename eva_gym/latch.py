@@ -139,8 +139,6 @@ class GraspLatch:
         self._dense = not mujoco.mj_isSparse(m)
         self._only_welds = m.neq == len(HANDS) and all(m.eq_type[self._eq[h]] == mujoco.mjtEq.mjEQ_WELD for h in HANDS)
         self.rails, self.surf, self.surf_graspable = graspable_arrays(self.scenario)
-        self._nq, self._nd = np.zeros((1, 3)), np.zeros(1)
-        self._ni, self._ns = np.zeros(1, np.int64), np.zeros(1)
         self._vel = np.zeros(6)
 
     # ------------------------------------------------------------------ queries
@@ -164,7 +162,7 @@ class GraspLatch:
         if self.holds[hand] is not None:
             h = self.holds[hand]
             return GraspEvent(hand, "refused", t, h.graspable, h.point_W, "already latched")
-        p = self.site_W(hand).copy()
+        p = self.data.site_xpos[self._site[hand]]  # a view: nothing below moves the site
         hit = self._nearest(p)
         if hit is None:
             return GraspEvent(hand, "refused", t, reason="nothing graspable in this scenario")
@@ -181,10 +179,9 @@ class GraspLatch:
 
     def _nearest(self, p_W: np.ndarray) -> GraspPoint | None:
         """:func:`nearest_graspable` on the cached graspables, compiled (called per step)."""
-        kernels.nearest_points(p_W.reshape(1, 3), self.rails, self.surf, self.surf_graspable,
-                               self._nq, self._nd, self._ni, self._ns)
-        i = int(self._ni[0])
-        return None if i == -2 else GraspPoint(i, self._nq[0].copy(), float(self._nd[0]), float(self._ns[0]))
+        q = np.empty(3)
+        i, dist, s = kernels.nearest_point(p_W, self.rails, self.surf, self.surf_graspable, q)
+        return None if i == -2 else GraspPoint(i, q, dist, s)
 
     def release(self, hand: str, kind: str = "release", reason: str = "") -> GraspEvent | None:
         """Free ``hand``; None if it was not latched."""
