@@ -268,7 +268,6 @@ class EvaHandrailEnv(gym.Env):
         self._arm_act = np.concatenate([r.actuator_ids[h] for h in HANDS])
         self._arm_q = np.concatenate([r.qpos_adr[h] for h in HANDS])
         self._arm_v = np.concatenate([r.dof_adr[h] for h in HANDS])
-        self._dadr = [r.dof_adr[h] for h in HANDS]
         self._torque_scale = np.concatenate([r.torque_limit_Nm[h] for h in HANDS])
         self._torque_lo = m.actuator_ctrlrange[self._arm_act, 0].copy()
         self._torque_hi = m.actuator_ctrlrange[self._arm_act, 1].copy()
@@ -281,7 +280,7 @@ class EvaHandrailEnv(gym.Env):
         self._arm_j0 = [arm_first_joint(m, r, h) for h in HANDS]  # 7 hinges each (the kernels' layout)
         self._site_idx = kernels.as_slice(self._site, "robot model: grasp sites")
         self._scal = np.zeros(6)
-        self._views_of = None  # id of the MjData that _views look into (_bind_views)
+        self._views = kernels.DataViews()  # views into self.data (_make_views)
         self._rpy_now = np.zeros(3)
         self._duration = float(self.scenario.duration)
         # as float tuples: the reward's sums run in float arithmetic
@@ -537,9 +536,7 @@ class EvaHandrailEnv(gym.Env):
 
     def _check_diverged(self) -> bool:
         """A blow-up: MuJoCo's own check fired (it resets mjData) or the state is huge / NaN."""
-        if self._views_of != id(self.data):
-            self._bind_views()
-        qvel, qpos_root, warnings = self._div_views
+        qvel, qpos_root, warnings = self._views.of(self.data, self._make_views)[1]
         return kernels.diverged(qvel, qpos_root, warnings, self._warn0, _DIVERGED_STATE)
 
     def _observe(self) -> None:
@@ -550,9 +547,8 @@ class EvaHandrailEnv(gym.Env):
             np.clip(d.qvel, -_DIVERGED_STATE, _DIVERGED_STATE, out=d.qvel)
             np.clip(d.qpos[0:3], -_DIVERGED_STATE, _DIVERGED_STATE, out=d.qpos[0:3])
             mujoco.mj_forward(m, d)
-        if self._views_of != id(d):
-            self._bind_views()
-        R, p, xquat, qvel, qpos_arm, qvel_arm, sites, xaxis, xanchor, shoulders = self._views
+        R, p, xquat, qvel, qpos_arm, qvel_arm, sites, xaxis, xanchor, shoulders = self._views.of(d, self._make_views)[0]
+        self.p_torso_W = p  # torso position, world, m (a live view)
         holds = self.latch.holds
         l0, l1 = holds["left"] is not None, holds["right"] is not None
         self.latched[0], self.latched[1] = l0, l1
@@ -565,23 +561,12 @@ class EvaHandrailEnv(gym.Env):
         (self.position_error_m, self.angle_error_rad, self.speed_mps, self.angular_speed_radps,
          self._height_m, self._shoulder_dist_m) = scal.tolist()
 
-    def _bind_views(self) -> None:
-        """Views into ``self.data``'s arrays for :meth:`_observe`, made once (slicing costs ~1 us a
-        call). Keyed on ``id(self.data)``; :meth:`__getstate__` drops them for copies and pickles."""
-        d = self.data
-        self._views = (d.xmat[self._torso].reshape(3, 3), d.xpos[self._torso], d.xquat[self._torso], d.qvel,
-                       d.qpos[self._arm_q_idx], d.qvel[self._arm_v_idx], d.site_xpos[self._site_idx], d.xaxis,
-                       d.xanchor, d.xpos[self._shoulder_idx])
-        self._div_views = (d.qvel, d.qpos[0:3], d.warning.number)
-        self.p_torso_W = self._views[1]  # torso position, world, m (a live view)
-        self._views_of = id(d)
-
-    def __getstate__(self):
-        state = dict(self.__dict__)
-        state.pop("_views", None)
-        state.pop("_div_views", None)
-        state["_views_of"] = None
-        return state
+    def _make_views(self, d) -> tuple:
+        """The views :meth:`_observe` and :meth:`_check_diverged` read (``self._views``)."""
+        return ((d.xmat[self._torso].reshape(3, 3), d.xpos[self._torso], d.xquat[self._torso], d.qvel,
+                 d.qpos[self._arm_q_idx], d.qvel[self._arm_v_idx], d.site_xpos[self._site_idx], d.xaxis, d.xanchor,
+                 d.xpos[self._shoulder_idx]),
+                (d.qvel, d.qpos[0:3], d.warning.number))
 
     def _failure(self) -> str | None:
         """From the last :meth:`_observe`: the failure this step ends in, or None."""

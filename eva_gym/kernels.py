@@ -52,6 +52,29 @@ def as_slice(idx, view_of: str | None = None):
     return idx
 
 
+
+class DataViews:
+    """Views into one MjData's arrays for the kernels, made by ``build(data)`` the first time
+    :meth:`of` sees that MjData and kept (slicing costs ~1 us a call).
+
+    Keyed on ``id(data)``. Copies and pickles start empty: a deep copy's arrays would be copies,
+    not views into any MjData, so they are rebuilt on first use.
+    """
+
+    _id: int | None = None
+    _views: tuple = ()
+
+    def of(self, data, build) -> tuple:
+        """The views of ``data``: ``build(data)`` once per MjData."""
+        if self._id != id(data):
+            self._views = build(data)
+            self._id = id(data)
+        return self._views
+
+    def __getstate__(self):
+        return {}
+
+
 @_jit
 def nearest_points(p_W, rails, surf, surf_on, out_q, out_d, out_i, out_s):
     """Nearest graspable point ``out_q[i]`` (3,), its distance ``out_d[i]``, graspable id

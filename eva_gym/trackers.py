@@ -185,21 +185,11 @@ class JointServoTracker:
         self._e[:, 5] = 0.0
         self._yaw_hold = [0.0, 0.0]  # psi held per hand (valid while _yaw_on)
         self._yaw_on = [False, False]  # whether the hand's yaw is held
-        self._views_of = None  # id of the MjData the cached views below look into
+        self._views = kernels.DataViews()
 
-    def _bind(self, data) -> None:
-        """Views into ``data``'s arrays, made once per MjData (slicing costs ~1 us a call). Keyed
-        on ``id(data)``: a deep copy of the tracker gets new arrays, not views, and rebinds."""
-        self._views = (data.xmat[self._torso].reshape(3, 3), data.site_xpos[self._site_idx],
-                       data.xpos[self._torso], data.xmat[self._hand_idx], data.xaxis, data.xanchor,
-                       data.qpos[self._qsl])
-        self._views_of = id(data)
-
-    def __getstate__(self):  # copies and pickles rebind: views into the old MjData would be stale
-        state = dict(self.__dict__)
-        state.pop("_views", None)
-        state["_views_of"] = None
-        return state
+    def _make_views(self, data) -> tuple:
+        return (data.xmat[self._torso].reshape(3, 3), data.site_xpos[self._site_idx], data.xpos[self._torso],
+                data.xmat[self._hand_idx], data.xaxis, data.xanchor, data.qpos[self._qsl])
 
     def __call__(self, model, data, p_target_B, latched):
         """Joint angle references (14,), rad, for the servos configured in :meth:`reset`.
@@ -207,9 +197,7 @@ class JointServoTracker:
         The arithmetic is :func:`eva_gym.kernels.dls_ik` (compiled); the yaw task's row of ``e``
         is set here first when the yaw hold is on.
         """
-        if self._views_of != id(data):
-            self._bind(data)
-        R, sites, p, hand_xmat, xaxis, xanchor, q = self._views
+        R, sites, p, hand_xmat, xaxis, xanchor, q = self._views.of(data, self._make_views)
         if self.hold_yaw_weight_m > 0.0:
             self._yaw_task(data, R, latched)
         out = np.empty(14)

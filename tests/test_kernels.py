@@ -218,7 +218,8 @@ def test_copied_env_observes_its_own_data():
         obs_twin, *_ = twin.step(a)
     np.testing.assert_array_equal(obs_twin, obs)  # the same actions from the same state
     u, t = env.unwrapped, twin.unwrapped
-    assert t.data is not u.data and t._views[0].base is not u._views[0].base
+    assert t.data is not u.data
+    assert np.shares_memory(t.p_torso_W, t.data.xpos) and not np.shares_memory(t.p_torso_W, u.data.xpos)
 
 
 def test_copied_tracker_reads_the_data_it_is_given():
