@@ -441,3 +441,31 @@ def test_solver_parameters_are_checked():
         PlannerParameters(mu_oracle="guess")
     with pytest.raises(PlannerParameterError, match="mumps_pivot_order"):
         PlannerParameters(mumps_pivot_order=1)
+    with pytest.raises(PlannerParameterError, match="linear_solver: 'pardiso'; allowed: mumps, spral, ma27"):
+        PlannerParameters(linear_solver="pardiso")
+    with pytest.raises(PlannerParameterError, match="hsllib: must be a string"):
+        PlannerParameters(hsllib=None)
+
+
+def test_missing_hsl_library_fails_with_reason_before_building():
+    # An HSL linear solver whose library cannot be loaded: refused at once (no seconds-long
+    # solver build, no attempt), naming the parameter and the file.
+    res = plan_scenario("consistency", PlannerParameters(linear_solver="ma27", hsllib="/nonexistent/libhsl.so"))
+    assert not res.success and res.attempts == [] and res.plan is None
+    assert "linear_solver = 'ma27'" in res.reason and "/nonexistent/libhsl.so" in res.reason
+
+
+def test_solver_that_refuses_its_options_reports_no_iterations():
+    # A library that loads but holds no HSL routines (the C maths library): IPOPT stops before
+    # its first iteration with Invalid_Option. Its iteration counter is then unset memory, so the
+    # attempt must report 0 iterations, no constraint diagnosis and no plan.
+    import ctypes.util
+
+    libm = ctypes.util.find_library("m")
+    if libm is None:
+        pytest.skip("no C maths library to stand in for a non-HSL library")
+    res = plan_scenario("consistency", PlannerParameters(linear_solver="ma57", hsllib=libm, max_candidates=1))
+    assert not res.success and res.plan is None
+    (a,) = res.attempts
+    assert a["status"].startswith("Invalid_Option") and "linear_solver = 'ma57'" in a["status"]
+    assert a["iterations"] == 0 and res.iterations == 0 and a["worst_constraint"] == ""

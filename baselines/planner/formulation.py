@@ -49,7 +49,7 @@ from eva_gym.scenario import Scenario
 
 from . import constraints as C
 from .costs import GAUSS_S, GAUSS_W, SWING_LIFT_WEIGHT, eq9_integrand
-from .parameters import PlannerParameters
+from .parameters import HSL_SOLVERS, PlannerParameters
 from .variables import HANDS, Timeline, euler_rates, rot_matrix, swing_shape, torso_linear_at
 
 
@@ -109,6 +109,26 @@ def seed_durations(tl: Timeline, T: float, prm: PlannerParameters) -> np.ndarray
         sw = max(prm.swing_min_s, (T - n_ds * prm.double_support_min_s * 1.5) / n_sw)
     ds = (T - n_sw * sw) / n_ds
     return np.where(kinds == "swing", sw, ds).astype(float)
+
+
+_NO_ITERATION_STATUSES = ("Invalid_Option", "Invalid_Problem_Definition", "Not_Enough_Degrees_Of_Freedom")
+
+
+def linear_solver_problem(prm: PlannerParameters) -> str:
+    """Why IPOPT could not load ``prm.linear_solver``, or '': an HSL solver needs its library on
+    the loader path (or at ``prm.hsllib``). Checked before the seconds-long solver build."""
+    if prm.linear_solver not in HSL_SOLVERS:
+        return ""
+    import ctypes
+
+    lib = prm.hsllib or "libhsl.so"
+    try:
+        ctypes.CDLL(lib)
+    except OSError as e:
+        return (f"PlannerParameters.linear_solver = {prm.linear_solver!r} needs the HSL library, and {lib!r} "
+                f"could not be loaded ({e}); set PlannerParameters.hsllib to its path, or use 'mumps' or "
+                f"'spral', which ship with CasADi")
+    return ""
 
 
 SOLVER_CACHE_SIZE = 16
@@ -543,7 +563,7 @@ class Formulation:
             "ipopt.tol": float(prm.tol),
             "ipopt.acceptable_tol": float(prm.acceptable_tol),
             "ipopt.print_level": int(prm.print_level),
-            "ipopt.linear_solver": "mumps",
+            "ipopt.linear_solver": prm.linear_solver,
             "ipopt.mumps_pivot_order": int(prm.mumps_pivot_order),
             "ipopt.mumps_mem_percent": int(prm.mumps_mem_percent),
             "ipopt.mumps_permuting_scaling": 7 if prm.mumps_scaling else 0,
@@ -555,6 +575,8 @@ class Formulation:
             "expand": True,
             "print_time": False,
         }
+        if prm.hsllib:
+            opts["ipopt.hsllib"] = prm.hsllib
         if warm:
             # A replan starts next to its optimum: keep the previous multipliers and a small
             # barrier, and do not push the warm point away from the bounds.
@@ -610,21 +632,28 @@ class Formulation:
                             float("nan"), n_x, n_g)
         t_solve, c_solve = time.perf_counter() - t1, time.process_time() - c1
         st = solver.stats()
+        status = str(st.get("return_status", "unknown"))
+        # IPOPT leaves iter_count unset (garbage) when it stops before its first iteration.
+        started = status not in _NO_ITERATION_STATUSES
+        iterations = int(st.get("iter_count", 0)) if started else 0
+        if status == "Invalid_Option":
+            status += (f" (IPOPT refused its options; PlannerParameters.linear_solver = {self.prm.linear_solver!r}, "
+                       f"hsllib = {self.prm.hsllib!r})")
         xv = np.asarray(res["x"]).ravel()
         gv = np.asarray(res["g"]).ravel()
         viol = np.maximum(lbg - gv, gv - ubg)
         worst = int(np.argmax(viol)) if len(viol) else 0
-        values = {name: xv[s] for name, s in nlp.slices.items()}
+        values = {name: xv[s] for name, s in nlp.slices.items()} if started else {}
         return Solution(
             success=bool(st.get("success", False)),
-            status=str(st.get("return_status", "unknown")),
-            iterations=int(st.get("iter_count", 0)),
+            status=status,
+            iterations=iterations,
             solve_time_s=t_solve,
             build_time_s=self.build_time_s + build2,
             cost=float(res["f"]),
             n_variables=int(n_x),
             n_constraints=int(n_g),
             values=values,
-            worst_constraint=f"{nlp.gname[worst]} ({viol[worst]:.3g})" if len(viol) else "",
+            worst_constraint=f"{nlp.gname[worst]} ({viol[worst]:.3g})" if len(viol) and started else "",
             solve_cpu_s=c_solve, x=xv, lam_x=np.asarray(res["lam_x"]).ravel(), lam_g=np.asarray(res["lam_g"]).ravel(),
         )

@@ -15,6 +15,8 @@ EVENT_ORDERS = ("alternate", "overlap")
 MU_STRATEGIES = ("adaptive", "monotone")
 MU_ORACLES = ("quality-function", "loqo", "probing")
 MUMPS_ORDERS = (0, 2, 3, 4, 5, 6, 7)
+LINEAR_SOLVERS = ("mumps", "spral", "ma27", "ma57", "ma77", "ma86", "ma97")
+HSL_SOLVERS = ("ma27", "ma57", "ma77", "ma86", "ma97")
 
 
 class PlannerParameterError(ValueError):
@@ -111,6 +113,20 @@ class PlannerParameters:
     """IPOPT's oracle for the adaptive barrier ('quality-function', 'loqo', 'probing'). LOQO's
     rule needs no extra linear solves per iteration; the quality function spent ~60 % of
     IPOPT's own time in them (along_rail: 43 iterations in 1.2 s against 49 in 1.9 s)."""
+    linear_solver: str = "mumps"
+    """IPOPT's sparse symmetric indefinite solver for its KKT systems. 'mumps' and 'spral' ship
+    with the casadi wheel; the HSL solvers ('ma27', 'ma57', 'ma77', 'ma86', 'ma97') need an HSL
+    library that IPOPT loads at run time (``hsllib``), which this project cannot ship (HSL's
+    licence). Measured on this 2-core machine, 2026-12-17, cold along_rail, 43 iterations in
+    every case: MUMPS 1.2-1.7 s, SPRAL (no scaling, METIS order, one thread) 3.6-4.4 s.
+    Where the time goes, and why an HSL solver is the lever left here: a factorisation of
+    along_rail's KKT matrix (6331 rows, 187k nonzeros) needs only 4.8 Mflop with 134k
+    nonzeros in L (minimum-degree order), yet MUMPS takes about 8.5 ms for it, 72 times per
+    solve: its multifrontal overhead, not arithmetic. HSL solvers were not measured (none is
+    installed here). A solver IPOPT cannot load ends the task at once with a reason."""
+    hsllib: str = ""
+    """File name or path of the HSL library for an HSL ``linear_solver`` (IPOPT's ``hsllib``);
+    empty: IPOPT's default name, libhsl.so, found on the loader path."""
     mumps_pivot_order: int = 0
     """MUMPS fill-reducing ordering (0 AMD, 2 AMF, 5 METIS, 6 QAMD, 7 automatic): AMD was the
     fastest on these KKT systems (~15 % below automatic on along_rail)."""
@@ -207,6 +223,11 @@ class PlannerParameters:
                 f"PlannerParameters.mu_oracle: {self.mu_oracle!r}; allowed: {', '.join(MU_ORACLES)}")
         if not isinstance(self.mumps_scaling, bool):
             raise PlannerParameterError(f"PlannerParameters.mumps_scaling: must be True or False, got {self.mumps_scaling!r}")
+        if self.linear_solver not in LINEAR_SOLVERS:
+            raise PlannerParameterError(
+                f"PlannerParameters.linear_solver: {self.linear_solver!r}; allowed: {', '.join(LINEAR_SOLVERS)}")
+        if not isinstance(self.hsllib, str):
+            raise PlannerParameterError(f"PlannerParameters.hsllib: must be a string (a file name or path), got {self.hsllib!r}")
         if self.mumps_pivot_order not in MUMPS_ORDERS:
             raise PlannerParameterError(
                 f"PlannerParameters.mumps_pivot_order: {self.mumps_pivot_order!r}; allowed: {MUMPS_ORDERS}")

@@ -25,7 +25,7 @@ from eva_gym.robot import RobotInfo, robot_info, rpy_to_matrix
 from eva_gym.scenario import Scenario, load_scenario
 
 from . import constraints as C
-from .formulation import Boundary, Candidate, Formulation, min_jerk, seed_durations
+from .formulation import Boundary, Candidate, Formulation, linear_solver_problem, min_jerk, seed_durations
 from .parameters import PlannerParameters
 from .plan import Plan
 from .variables import HANDS, Timeline
@@ -267,6 +267,9 @@ def plan_scenario(scenario, params: PlannerParameters | None = None, robot: Robo
     if set(sc.start.grasping) != set(HANDS):
         return fail(f"start.grasping = {list(sc.start.grasping)}: this planner starts with both hands holding "
                     f"(allowed: {list(HANDS)}); a free-floating start needs a reach plan, not a crawl plan")
+    why = linear_solver_problem(prm)
+    if why:
+        return fail(why)
     t_min = _min_duration(sc, prm)
     if t_min > sc.duration + 1e-9:
         return fail(f"duration T = {sc.duration} s is shorter than the {2 * (sc.grasps_per_hand - 1)} swings "
@@ -304,7 +307,8 @@ def plan_scenario(scenario, params: PlannerParameters | None = None, robot: Robo
         if prm.stop_at_first_success:
             break
     if best is None:
-        reasons = "; ".join(f"[{a['candidate']}] {a['status']} (worst: {a['worst_constraint']})" for a in attempts)
+        reasons = "; ".join(f"[{a['candidate']}] {a['status']}" + (f" (worst: {a['worst_constraint']})" if a["worst_constraint"] else "")
+                            for a in attempts)
         return fail(f"no candidate solved: {reasons}", attempts, last)
     best.status.update({"success": True, "reason": "", "attempts": attempts})
     return PlanResult(True, "", best, attempts, time.perf_counter() - t0, warm=best_warm)
