@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from baselines.planner.parameters import PlannerParameters
+from baselines.planner.parameters import LINEAR_SOLVERS, PlannerParameters
 from baselines.planner.solve import plan_scenario
 from eva_gym.scenario import load_scenario
 
@@ -26,6 +26,9 @@ def main(argv=None) -> int:
     ap.add_argument("--grasps", type=int, default=None, help="override grasps_per_hand (N)")
     ap.add_argument("--hessian", default=None, choices=("exact", "limited-memory"))
     ap.add_argument("--max-cpu-time", type=float, default=None, help="IPOPT max_cpu_time per solve, s")
+    ap.add_argument("--linear-solver", default=None, choices=LINEAR_SOLVERS,
+                    help="IPOPT's KKT solver (default mumps; the ma* HSL solvers need an HSL library)")
+    ap.add_argument("--hsllib", default=None, help="file name or path of the HSL library for --linear-solver ma*")
     ap.add_argument("--no-figures", action="store_true")
     args = ap.parse_args(argv)
 
@@ -39,6 +42,10 @@ def main(argv=None) -> int:
         kw["hessian"] = args.hessian
     if args.max_cpu_time:
         kw["max_cpu_time_s"] = args.max_cpu_time
+    if args.linear_solver:
+        kw["linear_solver"] = args.linear_solver
+    if args.hsllib:
+        kw["hsllib"] = args.hsllib
     prm = PlannerParameters(**kw)
     res = plan_scenario(sc, prm)
     out = Path(args.out) if args.out else Path("results/planner") / tag

@@ -455,6 +455,18 @@ def test_missing_hsl_library_fails_with_reason_before_building():
     assert "linear_solver = 'ma27'" in res.reason and "/nonexistent/libhsl.so" in res.reason
 
 
+def test_cli_passes_the_linear_solver_and_writes_the_refusal(tmp_path):
+    import json
+
+    from baselines.plan import main
+
+    assert main(["consistency", "--out", str(tmp_path), "--linear-solver", "ma86", "--hsllib", "/nonexistent/libhsl.so"]) == 1
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["success"] is False and summary["iterations"] == 0 and summary["attempts"] == []
+    assert "linear_solver = 'ma86'" in summary["reason"]
+    assert not (tmp_path / "plan.npz").exists()
+
+
 def test_solver_that_refuses_its_options_reports_no_iterations():
     # A library that loads but holds no HSL routines (the C maths library): IPOPT stops before
     # its first iteration with Invalid_Option. Its iteration counter is then unset memory, so the
