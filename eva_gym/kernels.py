@@ -132,6 +132,15 @@ def _to_body(v0, v1, v2, R, a):
 
 
 @_jit
+def _hinge_lever(xaxis, xanchor, jj, site):
+    """``a x (site - x)`` for hinge joint ``jj`` (world axis ``a``, anchor ``x``): the site's
+    velocity per unit joint rate, world (its column of ``mj_jacSite``'s position Jacobian)."""
+    a0, a1, a2 = xaxis[jj, 0], xaxis[jj, 1], xaxis[jj, 2]
+    d0, d1, d2 = site[0] - xanchor[jj, 0], site[1] - xanchor[jj, 1], site[2] - xanchor[jj, 2]
+    return a1 * d2 - a2 * d1, a2 * d0 - a0 * d2, a0 * d1 - a1 * d0
+
+
+@_jit
 def rotation_error(out, goal_quat, quat):
     """The rotation vector of ``R_goal^T R`` (3,) from unit quaternions (w, x, y, z): MuJoCo's
     ``mju_negQuat``, ``mju_mulQuat`` and ``mju_quat2Vel(.., dt=1)`` written out (angle in
@@ -189,12 +198,11 @@ def observe(o, p, R, quat, goal_pos, goal_quat, qvel, qpos_arm, qvel_arm, sites,
         # the site's velocity from the arm joints alone (relative to the torso), world then body
         v0, v1, v2 = 0.0, 0.0, 0.0
         for j in range(7):
-            jj, qd = jb + j, qvel_arm[7 * i + j]
-            a0, a1, a2 = xaxis[jj, 0], xaxis[jj, 1], xaxis[jj, 2]
-            d0, d1, d2 = sites[i, 0] - xanchor[jj, 0], sites[i, 1] - xanchor[jj, 1], sites[i, 2] - xanchor[jj, 2]
-            v0 += (a1 * d2 - a2 * d1) * qd
-            v1 += (a2 * d0 - a0 * d2) * qd
-            v2 += (a0 * d1 - a1 * d0) * qd
+            qd = qvel_arm[7 * i + j]
+            c0, c1, c2 = _hinge_lever(xaxis, xanchor, jb + j, sites[i])
+            v0 += c0 * qd
+            v1 += c1 * qd
+            v2 += c2 * qd
         for a in range(3):
             pb = _to_body(s0, s1, s2, R, a)
             qb = _to_body(r0, r1, r2, R, a)
@@ -333,8 +341,7 @@ def _arm_jacobian_B(J, R, site, xaxis, xanchor, j0, w):
     for j in range(7):
         jj = j0 + j
         a0, a1, a2 = xaxis[jj, 0], xaxis[jj, 1], xaxis[jj, 2]
-        d0, d1, d2 = site[0] - xanchor[jj, 0], site[1] - xanchor[jj, 1], site[2] - xanchor[jj, 2]
-        c0, c1, c2 = a1 * d2 - a2 * d1, a2 * d0 - a0 * d2, a0 * d1 - a1 * d0
+        c0, c1, c2 = _hinge_lever(xaxis, xanchor, jj, site)
         for a in range(3):
             J[a, j] = _to_body(c0, c1, c2, R, a) * w[a, 0]
             J[3 + a, j] = _to_body(a0, a1, a2, R, a) * w[3 + a, 0]

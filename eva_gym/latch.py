@@ -13,7 +13,6 @@ hand and reports a ``slip`` event: it is never silently held.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -236,11 +235,6 @@ class GraspLatch:
             else:
                 h.over_limit_s = 0.0
         return events
-
-    def _read_wrench(self, hand: str) -> np.ndarray:
-        """Wrench [f; tau] on ``hand`` from its weld, world frame, torque about the grasp site (6,)."""
-        i = HANDS.index(hand)
-        return self._read_wrenches((i == 0, i == 1))[0][i]
 
     def _read_wrenches(self, held) -> tuple[np.ndarray, list[tuple[float, float]]]:
         """Wrenches (2, 6) [f; tau] on the hands whose ``held`` flag is set (zeros for the others),

@@ -144,10 +144,11 @@ def test_weld_wrench_matches_mujoco_jacobian_transpose():
     for t in range(30):
         a[0] = 0.8 * math.sin(t / 4.0)  # pull the left target around: loaded welds
         env.step(a)
-        for hand in HANDS:
-            w = lat._read_wrench(hand)
+        for i, hand in enumerate(HANDS):
+            held = (i == 0, i == 1)
+            w = lat._read_wrenches(held)[0][i]
             lat._only_welds = False  # the general path: mj_mulJacTVec over every row
-            np.testing.assert_allclose(lat._read_wrench(hand), w, rtol=1e-12, atol=1e-9)
+            np.testing.assert_allclose(lat._read_wrenches(held)[0][i], w, rtol=1e-12, atol=1e-9)
             lat._only_welds = True
             rows = (d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id[:d.nefc] == lat._eq[hand])
             qfrc = np.zeros(m.nv)
