@@ -625,7 +625,3 @@ class EvaHandrailEnv(gym.Env):
         for r in self._renderers.values():
             r.close()
         self._renderers = {}
-
-    @property
-    def goal_position_W(self) -> np.ndarray:
-        return self._goal_pos.copy()

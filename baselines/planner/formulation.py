@@ -473,10 +473,6 @@ class Formulation:
         nlp.con("dyn", defect, 0.0, 0.0)
 
         # ---------------------------------------------------------------- kinematics (Eq. 13, 20)
-        # Interior RK4 step boundaries of every segment, in segment-major order.
-        sub_seg = np.repeat(np.arange(n_seg), substeps - 1)
-        sub_s = np.tile(np.arange(1, substeps) / substeps, n_seg)
-        n_sub_pts = len(sub_seg)
         # Attitude samples: every node and every interior RK4 boundary (TH's columns, in order).
         th_seg = np.concatenate([np.repeat(np.arange(n_seg), substeps), [n_seg - 1]])
         th_s = np.concatenate([np.tile(np.arange(substeps) / substeps, n_seg), [1.0]])
