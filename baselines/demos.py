@@ -48,10 +48,12 @@ def _flat_info(info: dict) -> dict:
             "goal_distance": np.float64(info["goal_distance"]),
             "latched": np.array([info["latched"][h]["held"] for h in HANDS]),
             "wrench_W": np.stack([info["wrench_W"][h] for h in HANDS]).astype(np.float64),
-            "n_slips": np.int64(sum(e["kind"] == "slip" for e in info["grasp_events"]))}
+            "n_slips": np.int64(sum(e["kind"] == "slip" for e in info["grasp_events"])),
+            "contact_impulse": np.float64(info["contact_impulse"])}
 
 
-INFO_KEYS = ("is_success", "failed", "torso_position_W", "torso_rpy", "goal_distance", "latched", "wrench_W", "n_slips")
+INFO_KEYS = ("is_success", "failed", "torso_position_W", "torso_rpy", "goal_distance", "latched", "wrench_W", "n_slips",
+             "contact_impulse")
 
 
 def _make_callback():

@@ -160,11 +160,12 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
     obs, info = env.reset(seed=seed)
     expert.reset()
     events, frames = [], []
-    ret, term, trunc = 0.0, False, False
+    ret, impulse, term, trunc = 0.0, 0.0, False, False
     while not (term or trunc):
         a = expert(obs, info)
         obs, r, term, trunc, info = env.step(a)
         ret += r
+        impulse += info["contact_impulse"]
         events += info["grasp_events"]
         if render and len(frames) < 10_000 and int(round(u.data.time / u.dt)) % 2 == 0:
             frames.append(env.render())
@@ -184,6 +185,7 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
         "env_success": bool(info["is_success"]),
         "time_s": float(u.data.time),
         "return": float(ret),
+        "contact_impulse_Ns": float(impulse),
         "n_replans": expert.n_replans,
         "n_planner_replans": expert.n_planner_replans,
         "tracker": type(u.tracker).__name__,

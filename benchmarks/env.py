@@ -17,7 +17,8 @@ Keys (``python -m benchmarks``):
   healthy-termination resets falls into contact-rich states the env never simulates, so its
   raw rate is not the env's ceiling.
 - ``sim_seconds_per_wall_second``: simulated seconds per wall second of the env, per policy
-  (target >= 40 on one core).
+  (target >= 25 on one core of these 2-core machines; robot.xml's RK4 costs about 3.5x the
+  implicitfast it replaced, ``integrator_cost_ratio`` in ``benchmarks.physics``).
 
 Each figure is the median of interleaved repeats (the machines are shared and noisy), each
 ratio taken from an env run and the raw run right after it.

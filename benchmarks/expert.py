@@ -2,7 +2,8 @@
 
 Keys (per task): expert_success_rate (fraction of seeds meeting issue 6's criteria: final torso
 error <= 3 cm, yaw <= 0.05 rad, every planned grasp latched within 2 cm of its point, no slip,
-no failure), expert_final_error_m (median final torso position error, m), expert_max_grasp_point_error_m
+no failure), expert_contact_impulse_Ns (the largest episode total of non-grasp contact
+impulse, N s: what the expert strikes), expert_final_error_m (median final torso position error, m), expert_max_grasp_point_error_m
 (median over seeds of the worst latch-to-plan distance, m), expert_push_success_rate_replan /
 _planner / _noreplan (20 N for 0.2 s at t = 3 s, random horizontal direction; drift handled by the
 expert's local blend, by the planner replanning from the executed state with the blend as its
@@ -38,7 +39,8 @@ def _rate(env_id, seeds, wrappers, planner_replan=False, paper_controllers=False
 def run(quick: bool) -> dict:
     seeds = range(SEED0, SEED0 + (5 if quick else 20))
     out = {k: {} for k in ("expert_success_rate", "expert_final_error_m", "expert_final_yaw_error_rad",
-                           "expert_max_grasp_point_error_m", "expert_slip_free_rate", "expert_episode_wall_s")}
+                           "expert_max_grasp_point_error_m", "expert_slip_free_rate", "expert_episode_wall_s",
+                           "expert_contact_impulse_Ns")}
     if not quick:
         out["expert_push_success_rate_replan"] = {}
         out["expert_push_success_rate_planner"] = {}
@@ -54,6 +56,7 @@ def run(quick: bool) -> dict:
         out["expert_final_yaw_error_rad"][sc] = float(np.median([m["final_yaw_error_rad"] for m in ms]))
         out["expert_max_grasp_point_error_m"][sc] = float(np.nanmedian([m["max_grasp_point_error_m"] for m in ms]))
         out["expert_slip_free_rate"][sc] = float(np.mean([m["slips"] == 0 for m in ms]))
+        out["expert_contact_impulse_Ns"][sc] = float(np.max([m["contact_impulse_Ns"] for m in ms]))
         if not quick:
             _, out["expert_push_success_rate_replan"][sc] = _rate(env_id, seeds, (StartKick, TorsoPush))
             ms_p, out["expert_push_success_rate_planner"][sc] = _rate(env_id, seeds, (StartKick, TorsoPush),

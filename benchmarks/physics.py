@@ -1,7 +1,15 @@
 """Raw physics rate of each built-in scenario's scene: mj_step per second on one core.
 
-Key ``raw_physics_steps_per_s``: {scenario: steps/s with no grasp, scenario+"_latched": with both
-hands welded (where both start on a graspable)}. Median of repeated blocks of steps, 1 ms timestep.
+Keys:
+
+- ``raw_physics_steps_per_s``: {scenario: steps/s with no grasp, scenario+"_latched": with both
+  hands welded (where both start on a graspable)}. Median of repeated blocks of steps, 1 ms timestep.
+- ``integrator_cost_ratio``: robot.xml's integrator (RK4) against implicitfast, time per physics
+  step of the along_rail scene, interleaved blocks (what conserving momentum costs).
+- ``swim_drift_m``: the largest CoM displacement in 10 s (nothing held, robot.xml alone) that
+  :func:`eva_gym.conservation.worst_periodic_drift` finds over periodic arm motions at the drive
+  limits (target <= 1e-3); ``swim_momentum_relative``: that run's linear and angular momentum
+  errors over their scales (target <= 1e-3).
 """
 from __future__ import annotations
 
@@ -9,6 +17,8 @@ import statistics
 import time
 
 import mujoco
+
+from eva_gym import conservation
 
 from eva_gym.latch import GraspLatch
 from eva_gym.scenario import HANDS, builtin_names
@@ -38,6 +48,24 @@ def raw_rate(name: str, latched: bool, steps: int = 2000, repeats: int = 7) -> f
     return steps_per_s(m, d, steps, repeats)
 
 
+def integrator_cost_ratio(steps: int, repeats: int) -> float:
+    """Median over interleaved blocks of (shipped integrator s/step) / (implicitfast s/step), along_rail."""
+    scene = build_scene("along_rail")
+    runs = []
+    for integ in (None, mujoco.mjtIntegrator.mjINT_IMPLICITFAST):
+        m = new_model(scene)
+        if integ is not None:
+            m.opt.integrator = integ
+        d = scene.make_data()
+        mujoco.mj_step(m, d, nstep=200)
+        runs.append((m, d))
+    ratios = []
+    for _ in range(repeats):
+        shipped, fast = (1.0 / steps_per_s(m, d, steps, 1) for m, d in runs)
+        ratios.append(shipped / fast)
+    return statistics.median(ratios)
+
+
 def run(quick: bool = False) -> dict:
     steps, repeats = (1000, 3) if quick else (3000, 9)
     out = {}
@@ -45,4 +73,9 @@ def run(quick: bool = False) -> dict:
         out[name] = raw_rate(name, False, steps, repeats)
         if set(build_scene(name).scenario.start.grasping) == set(HANDS):
             out[f"{name}_latched"] = raw_rate(name, True, steps, repeats)
-    return {"raw_physics_steps_per_s": out}
+    motion, drift = conservation.worst_periodic_drift(*((12, 2) if quick else (48, 4)))
+    return {"raw_physics_steps_per_s": out, "integrator_cost_ratio": integrator_cost_ratio(steps, repeats),
+            "swim_drift_m": drift.com_displacement_m,
+            "swim_momentum_relative": {"linear": drift.linear_relative, "angular": drift.angular_relative},
+            "swim_worst_motion": {"shape": motion.shape, "amplitude": round(motion.amplitude, 3),
+                                  "freq_hz": round(motion.freq_hz, 3)}}

@@ -10,9 +10,9 @@ import numpy as np
 from gymnasium import spaces
 
 from eva_gym import kernels
-from eva_gym.latch import GraspEvent, GraspLatch
+from eva_gym.latch import SURFACE_ID, GraspEvent, GraspLatch
 from eva_gym.rewards import REWARD_TERMS, RewardWeights, reward_terms
-from eva_gym.robot import TORSO_BODY, arm_first_joint, grasp_site, rpy_to_quat_wxyz
+from eva_gym.robot import TORSO_BODY, Drives, arm_first_joint, grasp_site, hand_body, rpy_to_quat_wxyz
 from eva_gym.scenario import HANDS, Pose, Scenario, ScenarioError, load_scenario
 from eva_gym.scene import build_scene, new_model
 from eva_gym.tasks import TASKS
@@ -20,7 +20,7 @@ from eva_gym.trackers import HandTracker, JointServoTracker
 
 CONTROL_MODES = ("hand_target", "joint_torque")
 RENDER_MODES = ("human", "rgb_array", "depth_array")
-FAILURES = ("floated_away", "surface_too_close", "diverged")
+FAILURES = ("floated_away", "surface_too_close", "collision", "diverged")
 _REWARD_KEYS = tuple(f"reward_{k}" for k in REWARD_TERMS)
 _GRASP_BALANCE = {"grasp": 1, "release": -1, "slip": -1}
 NOT_HELD = -2
@@ -71,8 +71,9 @@ class EvaHandrailEnv(gym.Env):
     T = 16 s), ``EvaReach-v0`` runs :func:`eva_gym.tasks.reach_scenario` (the left hand holds, the
     right hand starts 7 cm beside a rail and must latch it; T = 3 s).
 
-    Physics runs at 1 kHz (robot.xml); the agent acts every ``frame_skip`` physics steps
-    (default 20: 50 Hz).
+    Physics runs at 1 kHz with RK4 (robot.xml): with no hand on a rail or the surface, no arm
+    motion moves the CoM (<= 1 mm in 10 s, tests/test_physics_laws.py); the agent acts every
+    ``frame_skip`` physics steps (default 20: 50 Hz).
 
     ## Action space
 
@@ -92,8 +93,13 @@ class EvaHandrailEnv(gym.Env):
 
     ``control_mode="joint_torque"``: ``Box(-1, 1, (16,), float32)``: indices 0-6 the left arm's
     torques and 7-13 the right arm's (shoulder pitch, shoulder roll, upper-arm yaw, elbow,
-    forearm yaw, wrist pitch, wrist yaw), each scaled by its actuator's ``ctrlrange`` (87 or
-    12 N m); 14 and 15 the left and right grasp commands. Use ``frame_skip=1`` for 1 kHz control.
+    forearm yaw, wrist pitch, wrist yaw), each scaled by its drive's torque limit (87 or
+    12 N m, ``RobotInfo.torque_limit_Nm``); 14 and 15 the left and right grasp commands. Use ``frame_skip=1`` for 1 kHz control.
+    The drives run as torque sources (:meth:`eva_gym.robot.Drives.torque_loop`), and at every
+    physics step a joint gets the torque asked for inside its drive's torque-speed envelope
+    (:meth:`eva_gym.robot.Drives.envelope`): the full torque up to half the no-load speed, then
+    in the direction of motion a linear fall to nothing at the no-load speed (2.175 rad/s for
+    joints 1-4, 2.61 for 5-7; robot README "Drives"). Torque trackers (``per_physics_step``) go through the same envelope.
 
     A grasp command > 0 on a free hand tries to latch it at every env step (it latches as soon as
     the hand is within the capture distance and slow enough); <= 0 releases a held hand. Values
@@ -126,9 +132,12 @@ class EvaHandrailEnv(gym.Env):
     ``progress`` (goal distance gained, ``progress_weight`` per m), ``distance`` (``-distance_weight``
     times the goal distance, per step), ``contact_force`` and ``torso_velocity`` (Eq. 9 with the
     scenario's sigma weights, per second), ``grasp`` (``grasp_weight`` per latch, minus as much per
-    release or slip; default 0, 2 for EvaReach), ``success`` (``success_weight`` once) and
-    ``failure`` (``-failure_weight`` once). Defaults: progress 10, distance 0 (0.2 for EvaReach),
-    contact_force 1, torso_velocity 1, success 10, failure 10. The goal distance is the task's:
+    release or slip; default 0, 2 for EvaReach), ``collision`` (``-collision_weight`` per N s of
+    contact impulse that is not a grasp, ``info["contact_impulse"]``), ``success``
+    (``success_weight`` once) and ``failure`` (``-failure_weight`` once). Defaults: progress 10,
+    distance 0 (0.2 for EvaReach), contact_force 1, torso_velocity 1, collision 5, success 10,
+    failure 10. At 5 per N s, moving the robot by striking the station costs more than the
+    progress it buys in any task shorter than 57 s (:class:`eva_gym.rewards.RewardWeights`). The goal distance is the task's:
     for the handrail tasks the torso's position error plus 0.3 m per rad of orientation error; for
     EvaReach the free hand's distance to its nearest rail (the nearer one when both start free)
     plus 5 cm until it latches (``eva_gym.tasks.REACH_OPEN_GRIPPER_M``).
@@ -140,7 +149,10 @@ class EvaHandrailEnv(gym.Env):
       EvaReach: a hand that started free is latched.
     - Terminated, failure (``info["failure"]``): ``"floated_away"``: no hand latched and no
       graspable within an arm's reach of either shoulder; ``"surface_too_close"``: torso CoM
-      height above the surface below ``RobotInfo.safety_distance_m`` (Eq. 20); ``"diverged"``:
+      height above the surface below ``RobotInfo.safety_distance_m`` (Eq. 20); ``"collision"``:
+      more than ``RobotInfo.collision_impulse_limit_Ns`` (11.1 N s: NASA's 125 lbf crew kick
+      load over 20 ms, robot README) of non-grasp contact impulse within
+      ``RobotInfo.collision_window_s`` (20 ms); ``"diverged"``:
       MuJoCo flagged a bad state or the state is non-finite or huge (the observation stays
       finite; no exception).
     - Truncated when the simulated time reaches the scenario's T (the env truncates itself, so a
@@ -162,7 +174,10 @@ class EvaHandrailEnv(gym.Env):
     ``NOT_HELD`` = -2; the rail point at the grasp, m; arc length along the rail, m; the same keys
     and types when free, so vector envs can stack them),
     ``wrench_W`` (per hand [f; tau] from the rail on the hand, world frame, N and N m),
-    ``torso_position_W``, ``torso_rpy``, ``goal_distance``, and ``reward_<term>`` per term.
+    ``torso_position_W``, ``torso_rpy``, ``goal_distance``, ``contact_impulse`` (this step's
+    impulse of contact that is not a grasp: any robot geom on a rail, a stanchion or the surface,
+    except the grippers of a hand that holds the surface; force norm times the timestep, summed
+    over the step's physics steps and contacts, N s), and ``reward_<term>`` per term.
 
     ## Arguments
 
@@ -173,7 +188,7 @@ class EvaHandrailEnv(gym.Env):
     | ``control_mode`` | ``"hand_target"`` | or ``"joint_torque"`` |
     | ``frame_skip`` | 20 | physics steps (1 ms) per env step |
     | ``tracker`` | ``JointServoTracker()`` | a :class:`HandTracker` (hand_target mode only) |
-    | ``progress_weight`` ... ``failure_weight`` | see :class:`RewardWeights` | reward weights |
+    | ``progress_weight`` ... ``failure_weight`` | see :class:`RewardWeights` | reward weights (``collision_weight`` per N s) |
     | ``reset_noise_scale`` | 0 (0.15 for reach) | uniform +/- noise on the free arms' joints, rad (0 to 0.5); redrawn until free hands start > 2 capture distances from a rail |
     | ``goal_noise_m`` | 0 | uniform +/- noise on the goal's x and y, m (range 0 to 0.3) |
     | ``goal_yaw_noise_rad`` | 0 | uniform +/- noise on the goal's yaw, rad (range 0 to 0.5) |
@@ -184,7 +199,9 @@ class EvaHandrailEnv(gym.Env):
 
     ## Version history
 
-    - v0: first release.
+    - v0: first release. 2026-12-18 (issue 19): RK4 physics, drives with back-EMF, armature 0.1,
+      the ``collision`` reward term, failure and ``contact_impulse``; trajectories differ from
+      the first release's (which let arm motion alone move the CoM by metres).
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
@@ -202,6 +219,7 @@ class EvaHandrailEnv(gym.Env):
         contact_force_weight: float | None = None,
         torso_velocity_weight: float | None = None,
         grasp_weight: float | None = None,
+        collision_weight: float | None = None,
         success_weight: float | None = None,
         failure_weight: float | None = None,
         reset_noise_scale: float | None = None,
@@ -255,7 +273,8 @@ class EvaHandrailEnv(gym.Env):
         # penalty, or ending the episode on the surface pays better than trying
         defaults = {"distance": 0.2, "grasp": 2.0} if task == "reach" else {}
         given = {"progress": progress_weight, "distance": distance_weight, "contact_force": contact_force_weight,
-                 "torso_velocity": torso_velocity_weight, "grasp": grasp_weight, "success": success_weight,
+                 "torso_velocity": torso_velocity_weight, "grasp": grasp_weight, "collision": collision_weight,
+                 "success": success_weight,
                  "failure": failure_weight}
         self.reward_weights = RewardWeights(**{**defaults, **{k: v for k, v in given.items() if v is not None}})
         self.reset_noise_scale = float((0.15 if task == "reach" else 0.0) if reset_noise_scale is None else reset_noise_scale)
@@ -269,8 +288,14 @@ class EvaHandrailEnv(gym.Env):
         self._arm_q = np.concatenate([r.qpos_adr[h] for h in HANDS])
         self._arm_v = np.concatenate([r.dof_adr[h] for h in HANDS])
         self._torque_scale = np.concatenate([r.torque_limit_Nm[h] for h in HANDS])
-        self._torque_lo = m.actuator_ctrlrange[self._arm_act, 0].copy()
-        self._torque_hi = m.actuator_ctrlrange[self._arm_act, 1].copy()
+        self._drives = Drives.of(m, self._arm_act)
+        # non-grasp contact: a geom of the robot (every robot geom is in the torso's tree) against
+        # the world; a hand's gripper on the surface is a grasp while that hand holds the surface
+        self._robot_geom = m.body_rootid[m.geom_bodyid] == m.body(TORSO_BODY).id
+        self._hand_geom = [m.geom_bodyid == m.body(hand_body(h)).id for h in HANDS]
+        self._surface_geom = m.geom("surface").id
+        self._contact_f = np.zeros(6)
+        self._strikes: list[tuple[float, float]] = []  # (time, impulse) of physics steps with contact
         self._p_bar = np.stack([r.p_bar_B[h] for h in HANDS])
         self._eps = np.asarray(r.workspace_half_extent_m, dtype=float)
         # contiguous index sets as slices: fancy indexing costs microseconds per call
@@ -298,6 +323,8 @@ class EvaHandrailEnv(gym.Env):
             self.action_space = spaces.Box(-1.0, 1.0, (8,), np.float32)
         else:
             self.action_space = spaces.Box(-1.0, 1.0, (16,), np.float32)
+        if self.tracker is None or self.tracker.per_physics_step:
+            self._drives.torque_loop(m)  # torques in data.ctrl, the envelope applied per physics step
         self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float64)
         self._action = np.zeros(self.action_space.shape[0])
         self.observation_structure = {}
@@ -414,6 +441,9 @@ class EvaHandrailEnv(gym.Env):
         self._prev_cmd = np.array([h in self.scenario.start.grasping for h in HANDS])
         self._warn0 = self._bad_state_warnings()
         self._diverged = False
+        self._strikes = []
+        self.contact_impulse_Ns = 0.0
+        self.window_impulse_Ns = 0.0
         self._observe()
         self.task.reset(self)
         self._goal_distance = self.task.distance(self)
@@ -471,17 +501,21 @@ class EvaHandrailEnv(gym.Env):
             cmd = (a[14] > 0.0, a[15] > 0.0)
         events = self._apply_grasp_commands(cmd)
 
+        self.contact_impulse_Ns = 0.0
+        self.window_impulse_Ns = 0.0
         if self.control_mode == "joint_torque":
-            d.ctrl[self._arm_act] = np.array(a[:14]) * self._torque_scale
-            mujoco.mj_step(m, d, nstep=self.frame_skip)
+            tau = np.array(a[:14]) * self._torque_scale
+            for _ in range(self.frame_skip):
+                d.ctrl[self._arm_act_idx] = self._drives.envelope(tau, d.qvel)
+                self._advance(1)
         elif not self.tracker.per_physics_step:
             d.ctrl[self._arm_act_idx] = self.tracker(m, d, self._p_target, self.latched)
-            mujoco.mj_step(m, d, nstep=self.frame_skip)
+            self._advance(self.frame_skip)
         else:
             for _ in range(self.frame_skip):
                 tau = self.tracker(m, d, self._p_target, self.latched)
-                d.ctrl[self._arm_act] = np.minimum(np.maximum(tau, self._torque_lo), self._torque_hi)
-                mujoco.mj_step(m, d)
+                d.ctrl[self._arm_act_idx] = self._drives.envelope(tau, d.qvel)
+                self._advance(1)
 
         self._diverged = self._check_diverged()
         if not self._diverged:
@@ -498,6 +532,7 @@ class EvaHandrailEnv(gym.Env):
                              f_grip_N=self.robot.grip_force_limit_N,
                              v_torso_W=d.qvel[0:3], sigma_velocity=self._sigma_velocity_t, dt_s=self.dt,
                              grasp_balance=sum(_GRASP_BALANCE.get(e.kind, 0) for e in events) if events else 0,
+                             contact_impulse_Ns=self.contact_impulse_Ns,
                              success=success, failed=failure is not None)
         if self._diverged:  # the step's distance change is meaningless after a blow-up
             terms["progress"] = 0.0
@@ -529,6 +564,42 @@ class EvaHandrailEnv(gym.Env):
         self.latched[0] = latch.holds["left"] is not None
         self.latched[1] = latch.holds["right"] is not None
         return events
+
+    def _advance(self, n: int) -> None:
+        """``n`` physics steps, adding up each step's non-grasp contact impulse."""
+        m, d = self.model, self.data
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+            if d.ncon:
+                self._count_contacts()
+
+    def _count_contacts(self) -> None:
+        """This physics step's non-grasp contact impulse (N s) into the step's and the window's sums.
+
+        Each contact's force (normal and friction, MuJoCo's ``mj_contactForce``) times the timestep;
+        a contact of a hand's gripper with the surface while that hand holds the surface is its grasp.
+        """
+        m, d, f = self.model, self.data, self._contact_f
+        holds = self.latch.holds
+        on_surface = [holds[h] is not None and holds[h].graspable == SURFACE_ID for h in HANDS]
+        impulse = 0.0
+        for i in range(d.ncon):
+            g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
+            if not (self._robot_geom[g1] or self._robot_geom[g2]):
+                continue
+            if self._surface_geom in (g1, g2):
+                g = g2 if g1 == self._surface_geom else g1
+                if any(on_surface[k] and self._hand_geom[k][g] for k in range(2)):
+                    continue
+            mujoco.mj_contactForce(m, d, i, f)
+            impulse += math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) * m.opt.timestep
+        if impulse > 0.0:
+            self.contact_impulse_Ns += impulse
+            # the largest impulse over any window of collision_window_s that ends in this step
+            t0 = d.time - self.robot.collision_window_s + 1e-9
+            self._strikes = [s for s in self._strikes if s[0] > t0]
+            self._strikes.append((d.time, impulse))
+            self.window_impulse_Ns = max(self.window_impulse_Ns, sum(s[1] for s in self._strikes))
 
     def _bad_state_warnings(self) -> int:
         """How often MuJoCo flagged a bad qpos, qvel or qacc (and reset the data) so far."""
@@ -574,6 +645,8 @@ class EvaHandrailEnv(gym.Env):
             return "diverged"
         if self._height_m < self.robot.safety_distance_m:
             return "surface_too_close"
+        if self.window_impulse_Ns > self.robot.collision_impulse_limit_Ns:
+            return "collision"
         if not (self.latched[0] or self.latched[1]) and self._shoulder_dist_m > self._reach_m:
             return "floated_away"
         return None
@@ -593,6 +666,7 @@ class EvaHandrailEnv(gym.Env):
             "torso_position_W": self.p_torso_W.copy(),
             "torso_rpy": self._rpy_now.copy(),
             "goal_distance": self._goal_distance,
+            "contact_impulse": self.contact_impulse_Ns,
         }
         if terms is None:
             info.update(dict.fromkeys(_REWARD_KEYS, 0.0))

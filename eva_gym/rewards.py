@@ -13,8 +13,11 @@ term                value
 ``torso_velocity``  ``-torso_velocity_weight * dt * sum_k sigma_{3+k} v_k^2`` (Eq. 9, m/s)
 ``grasp``           ``grasp_weight * (latches - releases - slips)`` this step (a grasp-release
                     cycle nets zero; letting go of a held rail costs)
+``collision``       ``-collision_weight * J``: J the step's contact impulse that is not a grasp (a
+                    link, palm or finger on a rail or the surface), N s
 ``success``         ``success_weight`` on the step the task succeeds
-``failure``         ``-failure_weight`` on a failure (floated_away, surface_too_close, diverged)
+``failure``         ``-failure_weight`` on a failure (floated_away, surface_too_close, collision,
+                    diverged)
 ==================  =========================================================================
 
 The sigma weights are the scenario's ``weights.force`` and ``weights.torso_velocity``.
@@ -25,7 +28,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-REWARD_TERMS = ("progress", "distance", "contact_force", "torso_velocity", "grasp", "success", "failure")
+REWARD_TERMS = ("progress", "distance", "contact_force", "torso_velocity", "grasp", "collision", "success",
+                "failure")
 
 
 @dataclass(frozen=True)
@@ -37,6 +41,10 @@ class RewardWeights:
     contact_force: float = 1.0
     torso_velocity: float = 1.0
     grasp: float = 0.0
+    collision: float = 5.0
+    """Per N s of non-grasp contact impulse. Pushing off the station does not pay: moving the
+    robot's 114.7 kg by D metres in T seconds takes an impulse >= 114.7 D / T to start (as much
+    again to stop), priced 5 * 114.7 D / T, above the progress term's 10 D for any T < 57 s."""
     success: float = 10.0
     failure: float = 10.0
 
@@ -49,13 +57,15 @@ class RewardWeights:
 
 def reward_terms(w: RewardWeights, *, distance_prev: float, distance: float, f_contact_W,
                  sigma_force, f_grip_N: float, v_torso_W, sigma_velocity,
-                 dt_s: float, grasp_balance: int, success: bool, failed: bool) -> dict[str, float]:
+                 dt_s: float, grasp_balance: int, success: bool, failed: bool,
+                 contact_impulse_Ns: float) -> dict[str, float]:
     """The named terms for one env step (see the module table).
 
     ``f_contact_W``: per hand the rail's force on it (2, 3), N; ``v_torso_W`` (3,), m/s;
     ``sigma_force``, ``sigma_velocity`` (3,). Arrays or sequences: the sums are taken in float
     arithmetic (per env step, numpy's per-call cost would dominate six products).
-    ``grasp_balance`` is this step's latches minus releases and slips.
+    ``grasp_balance`` is this step's latches minus releases and slips; ``contact_impulse_Ns`` the
+    step's non-grasp contact impulse, N s.
     """
     sf = sigma_force.tolist() if isinstance(sigma_force, np.ndarray) else sigma_force
     sv = sigma_velocity.tolist() if isinstance(sigma_velocity, np.ndarray) else sigma_velocity
@@ -72,6 +82,7 @@ def reward_terms(w: RewardWeights, *, distance_prev: float, distance: float, f_c
         "contact_force": -w.contact_force * dt_s * force_sq,
         "torso_velocity": -w.torso_velocity * dt_s * vel_sq,
         "grasp": w.grasp * grasp_balance,
+        "collision": -w.collision * contact_impulse_Ns,
         "success": w.success if success else 0.0,
         "failure": -w.failure if failed else 0.0,
     }

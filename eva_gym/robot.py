@@ -73,6 +73,9 @@ class RobotInfo:
     grip_force_limit_N: float
     grip_torque_limit_Nm: float
     grip_slip_time_s: float
+    collision_impulse_limit_Ns: float
+    """Non-grasp contact impulse within ``collision_window_s`` that is a collision failure, N s."""
+    collision_window_s: float
 
     @staticmethod
     def from_model(m: mujoco.MjModel) -> "RobotInfo":
@@ -89,7 +92,7 @@ class RobotInfo:
             act[hand] = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in joint_names[hand]])
             if np.any(act[hand] < 0):
                 raise KeyError(f"every {hand} joint needs an actuator named as the joint")
-            tq[hand] = m.actuator_ctrlrange[act[hand], 1].copy()
+            tq[hand] = m.actuator_forcerange[act[hand], 1].copy()
             rng[hand] = m.jnt_range[ids].copy()
             q0[hand] = key_qpos[qadr[hand]].copy()
 
@@ -132,6 +135,8 @@ class RobotInfo:
             grip_force_limit_N=float(_numeric(m, "grip_force_limit")[0]),
             grip_torque_limit_Nm=float(_numeric(m, "grip_torque_limit")[0]),
             grip_slip_time_s=float(_numeric(m, "grip_slip_time")[0]),
+            collision_impulse_limit_Ns=float(_numeric(m, "collision_impulse_limit")[0]),
+            collision_window_s=float(_numeric(m, "collision_window")[0]),
         )
 
     # ------------------------------------------------------------------ derived geometry
@@ -155,6 +160,61 @@ class RobotInfo:
 def robot_info() -> RobotInfo:
     """RobotInfo of robot.xml alone (cached; the scene's RobotInfo is identical)."""
     return RobotInfo.from_model(mujoco.MjModel.from_xml_path(str(robot_xml_path())))
+
+
+@dataclass(frozen=True)
+class Drives:
+    """robot.xml's arm drives (in the order of ``ids``): their torque-speed envelope and the torque interface.
+
+    robot.xml models each drive as a current-limited DC drive commanded in stall torque:
+    ``force = ctrl - kv qdot`` clamped to the torque limit ``forcerange``, ``ctrl`` within
+    ``ctrlrange`` (the stall torque, above the limit), so the model alone keeps every joint under
+    its no-load speed ``stall / kv``. A controller that commands joint torques (the env's
+    ``joint_torque`` mode, a per-physics-step tracker, the paper's controllers) runs the drives
+    with a current loop instead: :meth:`torque_loop` turns the drives of a (private) model into
+    torque sources and :meth:`envelope` gives, at each physics step, the torque the drive can
+    deliver at the joint's speed: ``tau`` clipped to the limit and to ``stall - kv |qdot|`` in the
+    direction of motion (the envelope of the model's own drives, without the lag a back-EMF
+    compensation in ``ctrl`` would have).
+    """
+
+    ids: np.ndarray
+    """Actuator ids."""
+    dof: np.ndarray
+    """Velocity address of each actuator's joint."""
+    back_emf_Nms: np.ndarray
+    """kv, N m s/rad."""
+    limit_Nm: np.ndarray
+    """Torque limit (``forcerange``), N m."""
+    stall_Nm: np.ndarray
+    """Stall torque of the voltage limit (``ctrlrange``), N m."""
+
+    @staticmethod
+    def of(m: mujoco.MjModel, ids=None) -> "Drives":
+        ids = np.arange(m.nu) if ids is None else np.asarray(ids, dtype=int)
+        if np.any(m.actuator_trntype[ids] != mujoco.mjtTrn.mjTRN_JOINT):
+            raise ValueError("Drives: every actuator must drive a joint")
+        affine = m.actuator_biastype[ids] == mujoco.mjtBias.mjBIAS_AFFINE
+        return Drives(ids.copy(), m.jnt_dofadr[m.actuator_trnid[ids, 0]].copy(),
+                      np.where(affine, -m.actuator_biasprm[ids, 2], 0.0), m.actuator_forcerange[ids, 1].copy(),
+                      m.actuator_ctrlrange[ids, 1].copy())
+
+    @property
+    def noload_speed_radps(self) -> np.ndarray:
+        return self.stall_Nm / np.maximum(self.back_emf_Nms, 1e-300)
+
+    def torque_loop(self, m: mujoco.MjModel) -> None:
+        """Make these drives of ``m`` torque sources: ``data.ctrl`` is then the joint torque, N m."""
+        m.actuator_biastype[self.ids] = mujoco.mjtBias.mjBIAS_NONE
+        m.actuator_biasprm[self.ids] = 0.0
+        m.actuator_ctrlrange[self.ids, 0] = -self.limit_Nm
+        m.actuator_ctrlrange[self.ids, 1] = self.limit_Nm
+
+    def envelope(self, tau_Nm: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        """The joint torques (N m) the drives deliver for ``tau_Nm`` at the model's velocities ``qvel`` (nv,)."""
+        w = self.back_emf_Nms * qvel[self.dof]
+        return np.minimum(np.maximum(tau_Nm, np.maximum(-self.limit_Nm, -self.stall_Nm - w)),
+                          np.minimum(self.limit_Nm, self.stall_Nm - w))
 
 
 def rpy_to_matrix(rpy) -> np.ndarray:

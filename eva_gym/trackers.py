@@ -102,8 +102,10 @@ class JointServoTracker:
     env's dynamics.
 
     Gains are per joint ``kp = torque_limit / saturation_rad`` and ``kd = damping_s * kp``, so
-    every joint saturates at the same angle error; with implicitfast the damping is integrated
-    implicitly and stays stable at 1 ms.
+    every joint saturates at the same angle error. robot.xml integrates with RK4 (explicit): a
+    servo stays stable while ``kd h / I`` stays inside RK4's region (about 2.8 on the real axis),
+    with ``h`` = 1 ms and ``I`` >= the 0.1 kg m^2 armature: for the 87 N m joints ``damping_s``
+    up to about ``3.2 * saturation_rad`` (s, with the angle in rad); the defaults sit at a third.
     """
 
     per_physics_step = False

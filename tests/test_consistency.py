@@ -37,8 +37,10 @@ def result(plan, robot):
 @pytest.fixture(scope="module")
 def mj():
     m = mujoco.MjModel.from_xml_path(str(robot_xml_path()))
-    # Only the smooth dynamics of Eq. 5: no contacts, no joint-limit constraints.
-    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    # Only the smooth dynamics of Eq. 5: no contacts, no joint-limit constraints; the joint torques
+    # go in as qfrc_applied, so the drives (and their back-EMF) are off.
+    m.opt.disableflags |= (int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+                           | int(mujoco.mjtDisableBit.mjDSBL_ACTUATION))
     return m, mujoco.MjData(m)
 
 

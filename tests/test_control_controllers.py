@@ -13,7 +13,7 @@ from baselines.control.controllers import (
 )
 from baselines.control.dynamics import FreeFloatingDynamics
 from baselines.control.study import ReachPath, run_study, simulate_two_arm, two_arm_metrics
-from eva_gym.robot import grasp_site
+from eva_gym.robot import Drives, grasp_site
 from eva_gym.scenario import HANDS
 from eva_gym.scene import build_scene, new_model
 
@@ -50,10 +50,13 @@ def _reach(scene, params, offset_W, seconds):
     ctrl = TrackingController(params, scene.robot)
     target = HandReference(d.site_xpos[site] + offset_W)
     errs, sat = [], 0
+    drives = Drives.of(m)
+    drives.torque_loop(m)
     for _ in range(int(seconds / m.opt.timestep)):
-        d.ctrl[:] = ctrl(d.qpos, d.qvel, {"right": target})
-        lo, hi = scene.model.actuator_ctrlrange.T
-        assert np.all(d.ctrl >= lo) and np.all(d.ctrl <= hi)
+        tau = ctrl(d.qpos, d.qvel, {"right": target})
+        lo, hi = scene.model.actuator_forcerange.T
+        assert np.all(tau >= lo) and np.all(tau <= hi)
+        d.ctrl[:] = drives.envelope(tau, d.qvel)
         sat += int(ctrl.last.saturated.any())
         errs.append(np.linalg.norm(target.p_W - d.site_xpos[site]))
         mujoco.mj_step(m, d)
@@ -193,8 +196,10 @@ def test_torso_frame_reference_is_tracked(scene, law):
     target = HandReference(rel + np.array([0.04, -0.02, 0.03]), frame="torso")
     ctrl = TrackingController(ControllerParams(law=law), scene.robot)
     e0 = None
+    drives = Drives.of(m)
+    drives.torque_loop(m)
     for _ in range(1200):
-        d.ctrl[:] = ctrl(d.qpos, d.qvel, {"right": target})
+        d.ctrl[:] = drives.envelope(ctrl(d.qpos, d.qvel, {"right": target}), d.qvel)
         e0 = np.linalg.norm(ctrl.last.e_W["right"]) if e0 is None else e0
         mujoco.mj_step(m, d)
     mujoco.mj_forward(m, d)
@@ -222,12 +227,16 @@ def test_paper_hand_tracker_plugs_into_the_env_protocol():
     R = d.xmat[1].reshape(3, 3)
     rel = np.array([R.T @ (d.site_xpos[m.site(grasp_site(h)).id] - d.xpos[1]) for h in HANDS])
     x0 = d.qpos[0]
+    drives = Drives.of(m)
+    drives.torque_loop(m)
     for k in range(1500):
         target = rel + np.array([-0.05, 0.0, 0.0]) * min(k / 800, 1.0)
         u = tr(m, d, target, np.array([latch.is_latched(h) for h in HANDS]))
         assert u.shape == (14,) and np.all(np.isfinite(u))
+        tau = np.zeros(m.nu)
         for i, h in enumerate(HANDS):
-            d.ctrl[sc.robot.actuator_ids[h]] = u[7 * i: 7 * i + 7]
+            tau[sc.robot.actuator_ids[h]] = u[7 * i: 7 * i + 7]
+        d.ctrl[:] = drives.envelope(tau, d.qvel)
         mujoco.mj_step(m, d)
         assert not latch.update()
     assert d.qpos[0] - x0 > 0.02  # pulling the held hands back moves the torso forward

@@ -59,6 +59,7 @@ def _fd_model(scene, dt=1e-7):
     m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     m.opt.timestep = dt
     m.jnt_range[:] = [[-10.0, 10.0]] * m.njnt  # keep joint limits out of the way
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)  # torques as qfrc_applied: drives off
     return m
 
 

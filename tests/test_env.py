@@ -268,6 +268,81 @@ def test_failures_are_classified():
     assert term and info["failure"] == "floated_away"
 
 
+def test_contact_that_is_not_a_grasp_is_reported_priced_and_fails_when_hard():
+    env = gym.make("EvaHandrail-v0", collision_weight=2.0)
+    u = env.unwrapped
+    _, info = env.reset(seed=0)
+    assert info["contact_impulse"] == 0.0 and info["reward_collision"] == 0.0
+    # holding both rails touches nothing: the latch carries the held rail, no contact
+    for _ in range(25):
+        _, _, term, _, info = env.step(_hold_action(u))
+        assert info["contact_impulse"] == 0.0 and not term
+    # both hands open, the whole robot sinking at 0.4 m/s: the fingers strike the surface
+    env.reset(seed=0)
+    env.step(_hold_action(u, grasp=-1.0))
+    qvel = np.zeros(u.model.nv)
+    qvel[2] = -0.4
+    u.set_state(u.data.qpos.copy(), qvel)
+    total, steps = 0.0, 0
+    for steps in range(1, 30):
+        _, r, term, _, info = env.step(_hold_action(u, grasp=-1.0))
+        total += info["contact_impulse"]
+        assert info["reward_collision"] == pytest.approx(-2.0 * info["contact_impulse"], abs=1e-12)
+        if term:
+            break
+    assert term and info["failure"] == "collision"
+    # the impulse over the window is what stops a 115 kg robot at 0.4 m/s (46 N s) in part, > 11.1 N s
+    assert u.window_impulse_Ns > u.robot.collision_impulse_limit_Ns
+    assert total > u.robot.collision_impulse_limit_Ns and total < u.robot.total_mass_kg * 0.4 * 2.1
+    assert info["reward_failure"] == -u.reward_weights.failure
+
+
+def test_a_soft_touch_is_priced_but_no_failure():
+    env = gym.make("EvaHandrail-v0")
+    u = env.unwrapped
+    env.reset(seed=0)
+    env.step(_hold_action(u, grasp=-1.0))
+    qvel = np.zeros(u.model.nv)
+    qvel[2] = -0.03  # 3 cm/s: about 3.4 N s of momentum to take out, below the limit
+    u.set_state(u.data.qpos.copy(), qvel)
+    total = 0.0
+    for _ in range(60):
+        _, _, term, _, info = env.step(_hold_action(u, grasp=-1.0))
+        total += info["contact_impulse"]
+        assert info["failure"] != "collision"
+    assert 1.0 < total < u.robot.collision_impulse_limit_Ns
+    assert info["reward_collision"] <= 0.0
+
+
+def test_a_hand_that_holds_the_surface_is_not_a_collision():
+    env = gym.make("EvaHandrail-v0", scenario="surface")
+    u = env.unwrapped
+    env.reset(seed=0)
+    assert all(u.latched)
+    for _ in range(10):
+        _, _, term, _, info = env.step(_hold_action(u))
+        assert info["contact_impulse"] == 0.0 and not term
+    # the held grippers 1 cm into the surface and moving into it: contact forces on them
+    qpos, qvel = u.data.qpos.copy(), np.zeros(u.model.nv)
+    qpos[2] -= 0.045
+    qvel[2] = -0.3
+    u.set_state(qpos, qvel)
+    u.data.eq_active[:] = 0  # welds off, holds kept: the contacts alone carry the hands (forces > 0)
+    mujoco.mj_forward(u.model, u.data)
+    f, raw = np.zeros(6), 0.0
+    for i in range(u.data.ncon):
+        mujoco.mj_contactForce(u.model, u.data, i, f)
+        raw += np.linalg.norm(f[:3])
+    assert raw > 10.0
+    u.contact_impulse_Ns = 0.0
+    u._count_contacts()
+    assert u.contact_impulse_Ns == 0.0  # both hands hold the surface: their contact is the grasp
+    u.latch.release("left")
+    mujoco.mj_forward(u.model, u.data)
+    u._count_contacts()
+    assert u.contact_impulse_Ns > 0.0  # the free left hand's fingers on the surface are a strike
+
+
 def test_truncated_at_T():
     env = gym.make("EvaReach-v0")
     u = env.unwrapped
@@ -437,11 +512,16 @@ def test_joint_torque_mode_drives_joints():
     a = _hold_action(u)
     a[15] = -1.0
     a[7 + 3] = 0.5  # right elbow +43.5 N m
+    elbow, dof = u.robot.actuator_ids["right"][3], u.robot.dof_adr["right"][3]
     for _ in range(20):
+        w0 = u.data.qvel[dof]
         obs, *_ = env.step(a)
     S = u.observation_structure
     assert obs[S["joint_velocities"]][10] > 0.1
-    assert u.data.actuator_force[u.robot.actuator_ids["right"][3]] == pytest.approx(0.5 * 87.0)
+    # the drive's current loop: the torque asked for, inside the torque-speed envelope at the
+    # step's speed (the elbow passes its 1.09 rad/s corner in these 20 ms)
+    assert w0 > 1.09 and u.data.actuator_force[elbow] < 0.5 * 87.0
+    assert u.data.actuator_force[elbow] == pytest.approx(min(0.5 * 87.0, 174.0 - 80.0 * w0), abs=1e-9)
     assert u.dt == pytest.approx(0.001)
 
 

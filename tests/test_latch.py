@@ -4,19 +4,21 @@ import numpy as np
 import pytest
 
 from eva_gym.latch import SURFACE_ID, GraspLatch, nearest_graspable
+from eva_gym.robot import Drives
 from eva_gym.scene import build_scene, new_model
 
 
 def setup(name="along_rail"):
     scene = build_scene(name)
     m = new_model(scene)
+    Drives.of(m).torque_loop(m)  # ctrl is joint torque (the drives' current loop; envelope in step)
     d = scene.make_data()
     return scene, m, d, GraspLatch(m, d, scene.scenario, scene.robot)
 
 
 def hold_pose_torques(m, d, q_ref, kp=300.0, kd=40.0):
-    """Joint PD about q_ref, clipped to the torque limits (N m)."""
-    return np.clip(kp * (q_ref - d.qpos[7:]) - kd * d.qvel[6:], m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1])
+    """Joint PD about q_ref, within the drives' torque-speed envelope (N m)."""
+    return Drives.of(m).envelope(kp * (q_ref - d.qpos[7:]) - kd * d.qvel[6:], d.qvel)
 
 
 def step(m, d, latch, n, ctrl=None):

@@ -8,7 +8,7 @@
 -->
 <mujoco model="eva_humanoid">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" gravity="0 0 0" integrator="implicitfast"/>
+  <option timestep="0.001" gravity="0 0 0" integrator="RK4"/>
 
   <!-- Robot constants used by the env, the latch and the planner; read from the compiled model,
        never restated in Python. Derivations in README.md. -->
@@ -26,6 +26,11 @@
     <numeric name="grip_torque_limit" data="40"/>
     <!-- ... for longer than this, s (a latch transient is not a slip). -->
     <numeric name="grip_slip_time" data="0.02"/>
+    <!-- Contact that is not a grasp (a link, palm or finger on a rail or the surface): an impulse
+         above this (N s) within the window (s) is a "collision" failure: NASA's crew-induced
+         kick load, 125 lbf = 556 N, held for 20 ms (README.md, "Collisions"). -->
+    <numeric name="collision_impulse_limit" data="11.1"/>
+    <numeric name="collision_window" data="0.02"/>
   </custom>
 
   <default>
@@ -46,7 +51,7 @@
         <site type="sphere" size="0.008" group="2" rgba="1 0.3 0.1 0.8"/>
       </default>
       <default class="arm_joint">
-        <joint type="hinge" damping="0.5" armature="0.01" limited="true"/>
+        <joint type="hinge" damping="0.5" armature="0.1" limited="true"/>
       </default>
     </default>
   </default>
@@ -146,20 +151,26 @@
   </worldbody>
 
   <actuator>
-    <motor name="left_shoulder_pitch" joint="left_shoulder_pitch" ctrlrange="-87 87" forcerange="-87 87"/>
-    <motor name="left_shoulder_roll" joint="left_shoulder_roll" ctrlrange="-87 87" forcerange="-87 87"/>
-    <motor name="left_upper_arm_yaw" joint="left_upper_arm_yaw" ctrlrange="-87 87" forcerange="-87 87"/>
-    <motor name="left_elbow" joint="left_elbow" ctrlrange="-87 87" forcerange="-87 87"/>
-    <motor name="left_forearm_yaw" joint="left_forearm_yaw" ctrlrange="-12 12" forcerange="-12 12"/>
-    <motor name="left_wrist_pitch" joint="left_wrist_pitch" ctrlrange="-12 12" forcerange="-12 12"/>
-    <motor name="left_wrist_yaw" joint="left_wrist_yaw" ctrlrange="-12 12" forcerange="-12 12"/>
-    <motor name="right_shoulder_pitch" joint="right_shoulder_pitch" ctrlrange="-87 87" forcerange="-87 87"/>
-    <motor name="right_shoulder_roll" joint="right_shoulder_roll" ctrlrange="-87 87" forcerange="-87 87"/>
-    <motor name="right_upper_arm_yaw" joint="right_upper_arm_yaw" ctrlrange="-87 87" forcerange="-87 87"/>
-    <motor name="right_elbow" joint="right_elbow" ctrlrange="-87 87" forcerange="-87 87"/>
-    <motor name="right_forearm_yaw" joint="right_forearm_yaw" ctrlrange="-12 12" forcerange="-12 12"/>
-    <motor name="right_wrist_pitch" joint="right_wrist_pitch" ctrlrange="-12 12" forcerange="-12 12"/>
-    <motor name="right_wrist_yaw" joint="right_wrist_yaw" ctrlrange="-12 12" forcerange="-12 12"/>
+    <!-- Drives with a torque-speed envelope: force = ctrl - kv * qdot, clamped to forcerange (the
+         torque limit, Table 3's choice: 87 / 12 N m); ctrl is the stall-torque command, up to twice
+         the limit; kv = 2 * limit / no-load speed, with the Franka Panda's speed limits 2.175 rad/s
+         (joints 1-4) and 2.61 rad/s (5-7) as no-load speeds: 80 and 9.1954 N m s/rad. Full torque
+         up to half the no-load speed, then a linear fall to zero (README.md, "Drives"). Torque
+         controllers run them through eva_gym.robot.Drives (a current loop, the same envelope). -->
+    <general name="left_shoulder_pitch" joint="left_shoulder_pitch" gainprm="1" biastype="affine" biasprm="0 0 -80" ctrlrange="-174 174" forcerange="-87 87"/>
+    <general name="left_shoulder_roll" joint="left_shoulder_roll" gainprm="1" biastype="affine" biasprm="0 0 -80" ctrlrange="-174 174" forcerange="-87 87"/>
+    <general name="left_upper_arm_yaw" joint="left_upper_arm_yaw" gainprm="1" biastype="affine" biasprm="0 0 -80" ctrlrange="-174 174" forcerange="-87 87"/>
+    <general name="left_elbow" joint="left_elbow" gainprm="1" biastype="affine" biasprm="0 0 -80" ctrlrange="-174 174" forcerange="-87 87"/>
+    <general name="left_forearm_yaw" joint="left_forearm_yaw" gainprm="1" biastype="affine" biasprm="0 0 -9.1954" ctrlrange="-24 24" forcerange="-12 12"/>
+    <general name="left_wrist_pitch" joint="left_wrist_pitch" gainprm="1" biastype="affine" biasprm="0 0 -9.1954" ctrlrange="-24 24" forcerange="-12 12"/>
+    <general name="left_wrist_yaw" joint="left_wrist_yaw" gainprm="1" biastype="affine" biasprm="0 0 -9.1954" ctrlrange="-24 24" forcerange="-12 12"/>
+    <general name="right_shoulder_pitch" joint="right_shoulder_pitch" gainprm="1" biastype="affine" biasprm="0 0 -80" ctrlrange="-174 174" forcerange="-87 87"/>
+    <general name="right_shoulder_roll" joint="right_shoulder_roll" gainprm="1" biastype="affine" biasprm="0 0 -80" ctrlrange="-174 174" forcerange="-87 87"/>
+    <general name="right_upper_arm_yaw" joint="right_upper_arm_yaw" gainprm="1" biastype="affine" biasprm="0 0 -80" ctrlrange="-174 174" forcerange="-87 87"/>
+    <general name="right_elbow" joint="right_elbow" gainprm="1" biastype="affine" biasprm="0 0 -80" ctrlrange="-174 174" forcerange="-87 87"/>
+    <general name="right_forearm_yaw" joint="right_forearm_yaw" gainprm="1" biastype="affine" biasprm="0 0 -9.1954" ctrlrange="-24 24" forcerange="-12 12"/>
+    <general name="right_wrist_pitch" joint="right_wrist_pitch" gainprm="1" biastype="affine" biasprm="0 0 -9.1954" ctrlrange="-24 24" forcerange="-12 12"/>
+    <general name="right_wrist_yaw" joint="right_wrist_yaw" gainprm="1" biastype="affine" biasprm="0 0 -9.1954" ctrlrange="-24 24" forcerange="-12 12"/>
   </actuator>
   <keyframe>
     <!-- Nominal configuration: both grasp sites at p_bar = (0.30, +/-0.25, -0.45) m in the torso

@@ -29,7 +29,7 @@ import numpy as np
 
 from baselines.control.controllers import LAWS, VARIANTS, ControllerParams, HandReference, TrackingController
 from eva_gym.latch import GraspLatch, nearest_graspable
-from eva_gym.robot import grasp_site
+from eva_gym.robot import Drives, grasp_site
 from eva_gym.scene import build_scene, new_model
 
 SCENARIO = "grasp_reach"
@@ -105,6 +105,8 @@ def simulate(params: ControllerParams, along_m: float = 0.15, lift_m: float = 0.
     if duration_s is not None:
         path = ReachPath(path.p0_W, path.p1_W, path.n_W, path.lift_m, duration_s)
     ctrl = TrackingController(params, robot)
+    drives = Drives.of(m)
+    drives.torque_loop(m)
     dt = m.opt.timestep
     n = int(round(path.T_s / dt)) + 1
     ts = np.arange(n) * dt
@@ -120,7 +122,7 @@ def simulate(params: ControllerParams, along_m: float = 0.15, lift_m: float = 0.
         t0 = time.perf_counter()
         u = ctrl(d.qpos, d.qvel, {HAND: ref})
         t_ctrl += time.perf_counter() - t0
-        d.ctrl[:] = u
+        d.ctrl[:] = drives.envelope(u, d.qvel)
         p_d[k], p_a[k], tau_log[k] = ref.p_W, d.site_xpos[site], u
         dq_log[k] = d.qvel[robot.dof_adr[HAND]]
         sat += int(ctrl.last.saturated.any())
@@ -180,14 +182,17 @@ def simulate_two_arm(params: ControllerParams, swing_s: float = 1.0, hold_s: flo
                       np.asarray(scene.scenario.surface.normal_at(), float), 0.05, swing_s)
     hold = HandReference(d.site_xpos[sr].copy())
     ctrl = TrackingController(params, scene.robot)
+    drives = Drives.of(m)
+    drives.torque_loop(m)
     n = int(round((swing_s + hold_s) / m.opt.timestep)) + 1
     e = {"left": np.zeros(n), "right": np.zeros(n)}
     peak, sat = 0.0, 0
     for k in range(n):
-        d.ctrl[:] = ctrl(d.qpos, d.qvel, {"left": swing(d.time), "right": hold})
+        tau = ctrl(d.qpos, d.qvel, {"left": swing(d.time), "right": hold})
+        d.ctrl[:] = drives.envelope(tau, d.qvel)
         for h in e:
             e[h][k] = np.linalg.norm(ctrl.last.e_W[h])
-        peak = max(peak, float(np.abs(d.ctrl).max()))
+        peak = max(peak, float(np.abs(tau).max()))
         sat += int(ctrl.last.saturated.any())
         mujoco.mj_step(m, d)
     return TwoArmRun(f"{params.law}/{params.variant}", np.arange(n) * m.opt.timestep, e, peak, sat / n)
