@@ -9,7 +9,8 @@ Keys (``python -m benchmarks``):
   raw measured in the same run on the same model: ``hold`` against the model with both welds
   active and the servos holding, ``random`` against the scene's free-floating start state (the
   cheaper, faster ceiling, so the ratio is conservative). Target >= 0.75.
-- ``humanoid_v5_steps_per_s``: Gymnasium's ``Humanoid-v5``, random actions, for reference.
+- ``humanoid_v5_steps_per_s``: Gymnasium's ``Humanoid-v5``, random actions, for reference, and
+  ``humanoid_v5_sim_seconds_per_wall_second`` (its dt is 15 ms: 3 physics steps of 5 ms).
 - ``reference_env_to_raw_ratio``: the same ratio for Gymnasium's ``Ant-v5`` and
   ``HalfCheetah-v5`` (random actions; raw = their model stepped from its reset state with the
   same actions held over each frame_skip), what a Gymnasium MuJoCo env with a few microseconds
@@ -153,6 +154,7 @@ def run(quick: bool = True) -> dict:
         "env_to_raw_ratio": {p: med(v) for p, v in ratio.items()},
         "raw_mj_steps_per_s": {"welded": med(raw_r["hold"]), "free": med(raw_r["random"])},
         "humanoid_v5_steps_per_s": med(hum_r),
+        "humanoid_v5_sim_seconds_per_wall_second": med(hum_r) * hum.unwrapped.dt,
         "reference_env_to_raw_ratio": {name: _gym_reference(name, n_env, rep) for name in ("Ant-v5", "HalfCheetah-v5")},
         "sim_seconds_per_wall_second": {p: med(v) * u.dt for p, v in env_r.items()},
     }

@@ -130,6 +130,27 @@ def reach_demos(tmp_path_factory):
         os.environ["MINARI_DATASETS_PATH"] = old
 
 
+def test_demos_can_keep_only_the_successful_episodes(tmp_path, monkeypatch):
+    import minari
+
+    from baselines.demos import collect
+    from train.demos import load_transitions
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
+    # with a large execution noise the reach expert fails some episodes (it records its clean actions)
+    ds, succ = collect("EvaReach-v0", 8, "eva/reach-noisy-test-v0", seed=0, action_noise=0.4)  # 4/8 here
+    assert 0 < sum(succ) < 8, succ
+    lengths = [len(ep.actions) for ep in ds.iterate_episodes()]
+    ok = [bool(np.asarray(ep.infos["is_success"])[-1]) for ep in ds.iterate_episodes()]
+    every = load_transitions("eva/reach-noisy-test-v0")
+    kept = load_transitions("eva/reach-noisy-test-v0", "successful")
+    assert len(every) == sum(lengths)
+    assert len(kept) == sum(n for n, s in zip(lengths, ok) if s) and 0 < len(kept) < len(every)
+    with pytest.raises(ValueError, match="bc_episodes"):
+        load_transitions("eva/reach-noisy-test-v0", "good")
+    minari.delete_dataset("eva/reach-noisy-test-v0")
+
+
 def test_sac_keeps_demos_in_replay_buffer(tmp_path, reach_demos):
     from stable_baselines3 import SAC
 

@@ -17,7 +17,7 @@ ALGOS = ("sac", "ppo")
 # Keys this project's trainer understands beside the algorithm's own constructor arguments.
 RUNNER_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
                "vec_env", "bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_freeze_obs_normalization",
-               "bc_critic_warmup_steps", "bc_interleave_batches", "bc_interleave_weight"}
+               "bc_critic_warmup_steps", "bc_interleave_batches", "bc_interleave_weight", "bc_episodes"}
 ALGO_KEYS = {
     "ppo": {"learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range",
             "clip_range_vf", "normalize_advantage", "ent_coef", "vf_coef", "max_grad_norm", "use_sde",

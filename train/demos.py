@@ -24,10 +24,20 @@ class Transitions:
         return len(self.actions)
 
 
-def load_transitions(dataset_id: str) -> Transitions:
-    """All transitions of a local Minari dataset (``MINARI_DATASETS_PATH`` says where they live)."""
+BC_EPISODES = ("all", "successful")
+"""``bc_episodes``: clone every recorded episode, or only those that end in the env's success."""
+
+
+def load_transitions(dataset_id: str, episodes: str = "all") -> Transitions:
+    """The transitions of a local Minari dataset (``MINARI_DATASETS_PATH`` says where they live).
+
+    ``episodes="successful"`` keeps the episodes whose last step's ``info["is_success"]`` is true
+    (a DART dataset records the noisy executions that failed too).
+    """
     import minari
 
+    if episodes not in BC_EPISODES:
+        raise ValueError(f"bc_episodes: expected one of {list(BC_EPISODES)}, got {episodes!r}")
     try:
         ds = minari.load_dataset(dataset_id)
     except (FileNotFoundError, ValueError) as e:
@@ -35,6 +45,8 @@ def load_transitions(dataset_id: str) -> Transitions:
                                 f"local ones: {sorted(minari.list_local_datasets())}") from None
     parts = {k: [] for k in ("obs", "actions", "rewards", "next_obs", "dones")}
     for ep in ds.iterate_episodes():
+        if episodes == "successful" and not bool(np.asarray(ep.infos["is_success"])[-1]):
+            continue
         o = np.asarray(ep.observations, dtype=np.float64)
         parts["obs"].append(o[:-1])
         parts["next_obs"].append(o[1:])
@@ -42,7 +54,8 @@ def load_transitions(dataset_id: str) -> Transitions:
         parts["rewards"].append(np.asarray(ep.rewards, dtype=np.float32))
         parts["dones"].append(np.asarray(ep.terminations, dtype=np.float32))
     if not parts["obs"]:
-        raise ValueError(f"--demos {dataset_id!r}: the dataset has no episodes")
+        raise ValueError(f"--demos {dataset_id!r}: the dataset has no episodes"
+                         + (" that end in success" if episodes == "successful" else ""))
     return Transitions(**{k: np.concatenate(v) for k, v in parts.items()})
 
 

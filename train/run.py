@@ -99,7 +99,7 @@ def train(spec: RunSpec) -> Path:
     if spec.demos:
         from train.demos import load_transitions
 
-        demos = load_transitions(spec.demos)  # fail early, before building anything
+        demos = load_transitions(spec.demos, str(cfg.get("bc_episodes", "all")))  # fail early, before building anything
 
     env_kwargs = dict(cfg.get("env_kwargs") or {})
     n_envs = int(cfg.get("n_envs", 1))

@@ -22,6 +22,13 @@
 # (success). On the dataset's own states the 128x128 clone already matched the expert's grasp
 # switches to 1-2 steps; in closed loop its grasp output sat at 0.5-0.8 where the expert releases
 # (five switches per hand here, three on along_rail), so the first release came 130 steps late.
+# 2026-12-18, after the physics change of issue 19 (RK4, drives, armature 0.1), with the DART
+# datasets regenerated (expert success under the 0.03 noise: along_rail 210/250, multi_rail
+# 156/250 by the final error; the env's own success, which also asks for rest: 108 and 124):
+# the multi_rail clone on every episode ended 12.7 cm from the goal (0/10) and PPO+BC had not
+# recovered by 300k steps (0/10, 7.8 cm); cloned on the 124 successful episodes only
+# (bc_episodes: successful) it reached the goal (3/3 evaluation episodes, which start alike;
+# 16.7 mm). along_rail's clone on every episode reached it already (23.5 mm), so it stays.
 ppo:
   EvaHandrail-v0: &crawl
     bc_epochs: 40
@@ -31,4 +38,5 @@ ppo:
   EvaMultiHandrail-v0:
     <<: *crawl
     bc_epochs: 120
+    bc_episodes: successful
     policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-0.5)"
