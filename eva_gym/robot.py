@@ -175,7 +175,8 @@ class Drives:
     torque sources and :meth:`envelope` gives, at each physics step, the torque the drive can
     deliver at the joint's speed: ``tau`` clipped to the limit and to ``stall - kv |qdot|`` in the
     direction of motion (the envelope of the model's own drives, without the lag a back-EMF
-    compensation in ``ctrl`` would have).
+    compensation in ``ctrl`` would have). Read the drives (:meth:`of`) before :meth:`torque_loop`
+    changes a model: afterwards its actuators carry no back-EMF to read.
     """
 
     ids: np.ndarray

@@ -4,21 +4,24 @@ import numpy as np
 import pytest
 
 from eva_gym.latch import SURFACE_ID, GraspLatch, nearest_graspable
-from eva_gym.robot import Drives
+from eva_gym.robot import Drives, robot_xml_path
 from eva_gym.scene import build_scene, new_model
+
+
+DRIVES = Drives.of(mujoco.MjModel.from_xml_path(str(robot_xml_path())))  # robot.xml's own (scenes add no actuator)
 
 
 def setup(name="along_rail"):
     scene = build_scene(name)
     m = new_model(scene)
-    Drives.of(m).torque_loop(m)  # ctrl is joint torque (the drives' current loop; envelope in step)
+    DRIVES.torque_loop(m)  # ctrl is joint torque (the drives' current loop, the envelope per step)
     d = scene.make_data()
     return scene, m, d, GraspLatch(m, d, scene.scenario, scene.robot)
 
 
 def hold_pose_torques(m, d, q_ref, kp=300.0, kd=40.0):
     """Joint PD about q_ref, within the drives' torque-speed envelope (N m)."""
-    return Drives.of(m).envelope(kp * (q_ref - d.qpos[7:]) - kd * d.qvel[6:], d.qvel)
+    return DRIVES.envelope(kp * (q_ref - d.qpos[7:]) - kd * d.qvel[6:], d.qvel)
 
 
 def step(m, d, latch, n, ctrl=None):

@@ -5,10 +5,10 @@ CoM within 1e-3 of their scale (what the arms carry, eva_gym.conservation), for 
 within the drives' limits: bang-bang, random, sinusoidal sweeps 0.2-5 Hz, joint limits hit, and the
 worst periodic motion a short search finds; on robot.xml alone and in every env id and both
 control modes. Measured here with RK4 at 1 ms, the drives' back-EMF and armature 0.1 (robot
-README, "Integrator"): robot alone <= 0.015 mm and <= 4e-5 relative (random full-range
-commands the worst); with the shipped integrator replaced by implicitfast the same motions drift
-0.4-5.4 mm and 1.2e-3-4.5e-3 relative, and with the earlier model (implicitfast, no back-EMF,
-armature 0.01) metres.
+README, "Integrator"): robot alone <= 0.04 mm and <= 7e-5 relative (random full-range commands
+the worst); with implicitfast instead of RK4 the same kind of motions drift 0.4-5.4 mm and
+1.2e-3-4.5e-3 relative, and with the earlier model (implicitfast, plain motors, armature 0.01)
+metres.
 """
 import gymnasium as gym
 import mujoco
