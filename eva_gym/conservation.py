@@ -26,7 +26,7 @@ from typing import Callable
 import mujoco
 import numpy as np
 
-from eva_gym.robot import TORSO_BODY, robot_xml_path
+from eva_gym.robot import TORSO_BODY, robot_model
 
 Motion = Callable[[float], np.ndarray]
 """time (s) -> drive commands (nu,), N m."""
@@ -55,11 +55,6 @@ class Drift:
     @property
     def angular_relative(self) -> float:
         return self.angular_momentum_error / max(self.angular_momentum_scale, 1e-12)
-
-
-def robot_model() -> mujoco.MjModel:
-    """robot.xml alone, as shipped (its integrator, timestep and drives)."""
-    return mujoco.MjModel.from_xml_path(str(robot_xml_path()))
 
 
 def _momenta(m: mujoco.MjModel, d: mujoco.MjData, torso: int, bodies: np.ndarray):

@@ -156,10 +156,15 @@ class RobotInfo:
         return np.array([x, y, z])
 
 
+def robot_model() -> mujoco.MjModel:
+    """A new MjModel of robot.xml alone, as shipped (its integrator, timestep and drives)."""
+    return mujoco.MjModel.from_xml_path(str(robot_xml_path()))
+
+
 @lru_cache(maxsize=1)
 def robot_info() -> RobotInfo:
     """RobotInfo of robot.xml alone (cached; the scene's RobotInfo is identical)."""
-    return RobotInfo.from_model(mujoco.MjModel.from_xml_path(str(robot_xml_path())))
+    return RobotInfo.from_model(robot_model())
 
 
 @dataclass(frozen=True)

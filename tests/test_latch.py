@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from eva_gym.latch import SURFACE_ID, GraspLatch, nearest_graspable
-from eva_gym.robot import Drives, robot_xml_path
+from eva_gym.robot import Drives, robot_model
 from eva_gym.scene import build_scene, new_model
 
 
-DRIVES = Drives.of(mujoco.MjModel.from_xml_path(str(robot_xml_path())))  # robot.xml's own (scenes add no actuator)
+DRIVES = Drives.of(robot_model())  # robot.xml's own (scenes add no actuator)
 
 
 def setup(name="along_rail"):
