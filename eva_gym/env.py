@@ -12,7 +12,8 @@ from gymnasium import spaces
 from eva_gym import kernels
 from eva_gym.latch import SURFACE_ID, GraspEvent, GraspLatch
 from eva_gym.rewards import REWARD_TERMS, RewardWeights, reward_terms
-from eva_gym.robot import TORSO_BODY, Drives, arm_first_joint, grasp_site, hand_body, rpy_to_quat_wxyz
+from eva_gym.reach import goal_graspables, goal_unreachable
+from eva_gym.robot import TORSO_BODY, Drives, robot_info, arm_first_joint, grasp_site, hand_body, rpy_to_quat_wxyz
 from eva_gym.scenario import HANDS, Pose, Scenario, ScenarioError, load_scenario
 from eva_gym.scene import build_scene, new_model
 from eva_gym.tasks import TASKS
@@ -48,6 +49,8 @@ OBS_DIM = sum(OBSERVATION_STRUCTURE.values())
 
 _DIVERGED_STATE = 1e6
 """A |qvel| (m/s or rad/s) or |qpos| (m) beyond this is physics gone wrong, not a motion."""
+_MAX_IMAGE_PX = {"width": 1280, "height": 960}
+"""The scene's offscreen buffer (eva_gym.scene.build_spec), px."""
 _NO_TARGET = np.zeros((0, 3))  # kernels.clip_action without hand targets (joint_torque mode)
 
 
@@ -242,6 +245,11 @@ class EvaHandrailEnv(gym.Env):
             raise ValueError(f"control_mode: expected one of {list(CONTROL_MODES)}, got {control_mode!r}")
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode: expected None or one of {list(RENDER_MODES)}, got {render_mode!r}")
+        for name, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= _MAX_IMAGE_PX[name]:
+                raise ValueError(f"{name}: expected an integer in [1, {_MAX_IMAGE_PX[name]}] (the offscreen buffer), got {v!r}")
+        if camera_name is not None and not isinstance(camera_name, str):
+            raise ValueError(f"camera_name: expected a camera name or None, got {camera_name!r}")
         if isinstance(frame_skip, bool) or not isinstance(frame_skip, (int, np.integer)) or frame_skip < 1:
             raise ValueError(f"frame_skip: expected an integer >= 1, got {frame_skip!r}")
         for name, v, hi in (("goal_noise_m", goal_noise_m, 0.3), ("goal_yaw_noise_rad", goal_yaw_noise_rad, 0.5),
@@ -256,17 +264,17 @@ class EvaHandrailEnv(gym.Env):
                                 "__call__(model, data, p_target_B, latched) (eva_gym.trackers.HandTracker)")
 
         self.task = TASKS[task]()
-        self.scenario: Scenario = load_scenario(self.task.default_scenario if scenario is None else scenario)
-        if task == "pose" and not self.scenario.graspables:
-            raise ScenarioError(f"{self.scenario.name}: nothing graspable (no handrails, surface not graspable)")
-        self.scene = build_scene(self.scenario)
+        self.scenario: Scenario = self._check_task(load_scenario(self.task.default_scenario if scenario is None else scenario))
+        self.scene = build_scene(self._scene_scenario(self.scenario))
+        cams = [self.scene.model.camera(i).name for i in range(self.scene.model.ncam)]
+        if camera_name is not None and camera_name not in cams:
+            raise ValueError(f"camera_name: expected None or one of {cams}, got {camera_name!r}")
         self.robot = self.scene.robot
         self.model = new_model(self.scene)  # private: the latch writes eq_data, the tracker gains
         self.data = mujoco.MjData(self.model)
         self.control_mode = control_mode
         self.frame_skip = int(frame_skip)
         self.dt = self.frame_skip * float(self.model.opt.timestep)
-        self.max_episode_steps = int(math.ceil(self.scenario.duration / self.dt - 1e-9))
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
 
         # reach: a whole episode of distance cost (<= ~0.03 per step) stays below the failure
@@ -307,10 +315,6 @@ class EvaHandrailEnv(gym.Env):
         self._scal = np.zeros(6)
         self._views = kernels.DataViews()  # views into self.data (_make_views)
         self._rpy_now = np.zeros(3)
-        self._duration = float(self.scenario.duration)
-        # as float tuples: the reward's sums run in float arithmetic
-        self._sigma_force_t = tuple(float(x) for x in self.scenario.weights.force)
-        self._sigma_velocity_t = tuple(float(x) for x in self.scenario.weights.torso_velocity)
         self._shoulder_body = [m.body(f"{h}_link1").id for h in HANDS]
         self._shoulder_idx = kernels.as_slice(self._shoulder_body, "robot model: shoulder bodies")
         self._reach_m = self._arm_reach_m()
@@ -334,11 +338,7 @@ class EvaHandrailEnv(gym.Env):
             i += n
 
         self.latch = GraspLatch(m, self.data, self.scenario, r)
-        self._setup_graspables()
-        self._goal_pos0 = r.torso_position_W(self.scenario.goal, self.scenario.surface)
-        self._goal_rpy0 = np.asarray(self.scenario.goal.rpy, dtype=float)
-        self._goal_pos = self._goal_pos0.copy()
-        self._goal_quat = rpy_to_quat_wxyz(self._goal_rpy0)
+        self._load_task(self.scenario)
         self._obs = np.zeros(OBS_DIM)
         self._p_target = self._p_bar.copy()
         self._prev_cmd = np.zeros(2, dtype=bool)
@@ -376,6 +376,44 @@ class EvaHandrailEnv(gym.Env):
         """This episode's goal torso orientation as a quaternion (w, x, y, z)."""
         return self._goal_quat.copy()
 
+    # ------------------------------------------------------------------ the task
+    def _check_task(self, scenario: Scenario) -> Scenario:
+        """A scenario this env can run (raises ScenarioError naming the field otherwise)."""
+        if self.task.name == "pose":
+            if not scenario.graspables:
+                raise ScenarioError(f"{scenario.name}: nothing graspable (no handrails, surface not graspable)")
+            ok = goal_graspables(scenario, robot_info())
+            if not any(ok.values()):  # success needs a hand holding at the goal
+                raise ScenarioError(f"{scenario.name}.goal: unreachable: " + goal_unreachable(scenario, robot_info(), ok))
+        return scenario
+
+    def _scene_scenario(self, scenario: Scenario) -> Scenario:
+        """The scenario whose scene (model) this env compiles: the task's own here; a pool of rails
+        placed per reset in :class:`eva_gym.crawl.EvaCrawlEnv`."""
+        return scenario
+
+    def _load_task(self, scenario: Scenario) -> None:
+        """Everything of the env that follows from the task: T, the reward's sigmas, the
+        graspables the latch and the observation query, the goal."""
+        self.scenario = scenario
+        self._duration = float(scenario.duration)
+        self.max_episode_steps = int(math.ceil(scenario.duration / self.dt - 1e-9))
+        # as float tuples: the reward's sums run in float arithmetic
+        self._sigma_force_t = tuple(float(x) for x in scenario.weights.force)
+        self._sigma_velocity_t = tuple(float(x) for x in scenario.weights.torso_velocity)
+        self.latch.use(scenario)
+        self._setup_graspables()
+        self._goal_pos0 = self.robot.torso_position_W(scenario.goal, scenario.surface)
+        self._goal_rpy0 = np.asarray(scenario.goal.rpy, dtype=float)
+        self._goal_pos = self._goal_pos0.copy()
+        self._goal_quat = rpy_to_quat_wxyz(self._goal_rpy0)
+
+    def _start_state(self, options: dict | None) -> None:
+        """Put ``self.data`` at the task's start (the scene's ``start`` keyframe here)."""
+        if options:
+            raise ValueError(f"reset: options {sorted(options)} are not used by this env (EvaCrawl-v0 takes 'scenario')")
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.scene.start_key)
+
     # ------------------------------------------------------------------ geometry set-up
     def _arm_reach_m(self) -> float:
         """Shoulder-to-grasp-site distance with the arm straight (all joints 0), m: the arm's reach."""
@@ -404,8 +442,8 @@ class EvaHandrailEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         m, d, r, rng = self.model, self.data, self.robot, self.np_random
-        mujoco.mj_resetDataKeyframe(m, d, self.scene.start_key)
         self.latch.reset()
+        self._start_state(options)
         free = [i for i, h in enumerate(HANDS) if h not in self.scenario.start.grasping]
         if self.reset_noise_scale > 0 and free:
             q0 = d.qpos.copy()
@@ -483,7 +521,9 @@ class EvaHandrailEnv(gym.Env):
         n = self.action_space.shape[0]
         if a.shape != (n,):
             raise ValueError(f"action: expected shape ({n},) for control_mode={self.control_mode!r}, got {a.shape}")
-        if a.dtype.kind not in "fiub":
+        if a.dtype.kind == "b":  # booleans are numbers: True = 1 (close / hold), False = 0
+            a = a.astype(np.float64)
+        elif a.dtype.kind not in "fiu":
             raise ValueError(f"action: expected a numeric array, got dtype {a.dtype}")
         out = self._action
         bad = kernels.clip_action(a, out, self._p_bar, self._eps, self._p_target if self.tracker is not None else _NO_TARGET)

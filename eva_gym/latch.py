@@ -137,8 +137,15 @@ class GraspLatch:
         self._site_idx = kernels.as_slice([self._site[h] for h in HANDS], "robot model: grasp sites")
         self._dense = not mujoco.mj_isSparse(m)
         self._only_welds = m.neq == len(HANDS) and all(m.eq_type[self._eq[h]] == mujoco.mjtEq.mjEQ_WELD for h in HANDS)
-        self.rails, self.surf, self.surf_graspable = graspable_arrays(self.scenario)
+        self.use(self.scenario)
         self._vel = np.zeros(6)
+
+    def use(self, scenario: Scenario) -> None:
+        """Grasp ``scenario``'s graspables from now on (a task placed on the same model); releases both hands."""
+        self.scenario = scenario
+        self.rails, self.surf, self.surf_graspable = graspable_arrays(scenario)
+        if hasattr(self, "_vel"):
+            self.reset()
 
     # ------------------------------------------------------------------ queries
     def is_latched(self, hand: str) -> bool:

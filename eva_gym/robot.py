@@ -76,6 +76,9 @@ class RobotInfo:
     collision_impulse_limit_Ns: float
     """Non-grasp contact impulse within ``collision_window_s`` that is a collision failure, N s."""
     collision_window_s: float
+    torso_half_extent_B: np.ndarray
+    """Half sizes of the torso's box (geom ``torso_geom``, centred on the torso origin), torso axes, m:
+    its lower face is ``torso_half_extent_B[2]`` below the origin (what must clear a rail under it)."""
 
     @staticmethod
     def from_model(m: mujoco.MjModel) -> "RobotInfo":
@@ -137,6 +140,7 @@ class RobotInfo:
             grip_slip_time_s=float(_numeric(m, "grip_slip_time")[0]),
             collision_impulse_limit_Ns=float(_numeric(m, "collision_impulse_limit")[0]),
             collision_window_s=float(_numeric(m, "collision_window")[0]),
+            torso_half_extent_B=m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "torso_geom")].copy(),
         )
 
     # ------------------------------------------------------------------ derived geometry

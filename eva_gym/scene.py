@@ -2,7 +2,8 @@
 
 The scene adds, on top of the robot: the surface plane (h_w), each handrail (a round bar whose
 axis is at h_w + standoff, on two stanchions), one inactive weld per hand (the grasp latch), a
-``start`` keyframe (the scenario's start pose in the nominal arm configuration), lights and a
+``start`` keyframe (the scenario's start pose, each starting hand on its hold by inverse
+kinematics, :mod:`eva_gym.reach`, the other arm nominal), lights and a
 tracking camera. Geometry of the rails is documented in assets/eva_humanoid/README.md.
 """
 from __future__ import annotations
@@ -12,20 +13,15 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from eva_gym.robot import (
-    ROOT_JOINT,
-    TORSO_BODY,
-    RobotInfo,
-    hand_body,
-    robot_xml_path,
-    rpy_to_quat_wxyz,
-)
+from eva_gym.robot import TORSO_BODY, RobotInfo, hand_body, robot_xml_path
 from eva_gym.scenario import HANDS, Scenario, ScenarioError, load_scenario
+from eva_gym.reach import start_qpos
 
 RAIL_RADIUS_M = 0.0165
 """Round-bar stand-in for the ISS handrail's 1.31 in wide section (see assets README)."""
 STANCHION_HALF_SIZE_M = 0.012
 SURFACE_HALF_EXTENT_M = 4.0
+SURFACE_BODY = "surface_body"
 
 # Contact bits: robot links are contype 1, grippers contype 2 (robot.xml). The surface accepts
 # both; rails accept only links, so a held rail is the latch's business, not the contact solver's.
@@ -86,10 +82,13 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
     spec.add_material(name="handrail", rgba=[0.95, 0.78, 0.1, 1.0])
 
     n = surf.normal_at()
-    world.add_geom(name="surface", type=mujoco.mjtGeom.mjGEOM_PLANE,
-                   pos=[0, 0, surf.height], quat=_quat_z_to(n),
-                   size=[SURFACE_HALF_EXTENT_M, SURFACE_HALF_EXTENT_M, 0.05],
-                   material="panel", contype=0, conaffinity=_SURFACE_AFFINITY)
+    # the plane sits in a mocap body: a static world plane's pose is fixed at compile time (MuJoCo
+    # does not recompute it from geom_pos), and EvaCrawl-v0 moves the surface per task
+    # (body_pos, which mj_resetData copies into mocap_pos)
+    body = world.add_body(name=SURFACE_BODY, mocap=True, pos=[0, 0, surf.height])
+    body.add_geom(name="surface", type=mujoco.mjtGeom.mjGEOM_PLANE, quat=_quat_z_to(n),
+                  size=[SURFACE_HALF_EXTENT_M, SURFACE_HALF_EXTENT_M, 0.05],
+                  material="panel", contype=0, conaffinity=_SURFACE_AFFINITY)
 
     for i, rail in enumerate(scenario.handrails):
         a, b = rail.axis_W(surf)
@@ -118,16 +117,6 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
     return spec
 
 
-def _start_qpos(scenario: Scenario, m: mujoco.MjModel, robot: RobotInfo) -> np.ndarray:
-    qpos = m.qpos0.copy()
-    adr = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, ROOT_JOINT)]
-    qpos[adr : adr + 3] = robot.torso_position_W(scenario.start, scenario.surface)
-    qpos[adr + 3 : adr + 7] = rpy_to_quat_wxyz(scenario.start.rpy)
-    for hand in HANDS:
-        qpos[robot.qpos_adr[hand]] = robot.nominal_q[hand]
-    return qpos
-
-
 _CACHE: dict[Scenario, Scene] = {}
 
 
@@ -140,7 +129,7 @@ def build_scene(scenario: "Scenario | str") -> Scene:
     spec = build_spec(scenario)
     m = spec.compile()
     robot = RobotInfo.from_model(m)
-    qpos = _start_qpos(scenario, m, robot)
+    qpos, _ = start_qpos(m, robot, scenario)  # refuses a start hold no arm reaches
     spec.add_key(name="start", qpos=qpos.tolist())
     m = spec.compile()
     key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "start")
@@ -156,21 +145,61 @@ def new_model(scene: Scene) -> mujoco.MjModel:
 
 
 def _check_start(scene: Scene) -> None:
-    from eva_gym.latch import nearest_graspable  # the latch owns the grasp geometry
-
-    d = scene.make_data()
-    for hand in scene.scenario.start.grasping:
-        p = d.site_xpos[mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_SITE, f"{hand}_grasp_site")]
-        hit = nearest_graspable(scene.scenario, p)
-        if hit is None or hit.distance > scene.robot.capture_distance_m:
-            dist = "no graspable" if hit is None else f"{hit.distance:.3f} m"
-            raise ScenarioError(
-                f"{scene.scenario.name}: start.grasping lists {hand!r} but its nominal grasp site "
-                f"{np.round(p, 3).tolist()} is {dist} from the nearest rail "
-                f"(capture distance {scene.robot.capture_distance_m} m)")
     torso = scene.model.body(TORSO_BODY).id
+    d = scene.make_data()
     z = d.xpos[torso][2] - scene.scenario.surface.height_at(*d.xpos[torso][:2])
     if z <= scene.robot.safety_distance_m:
         raise ScenarioError(
             f"{scene.scenario.name}: start.position puts the torso {z:.3f} m above the surface, "
             f"inside the safety distance {scene.robot.safety_distance_m} m (Eq. 20)")
+
+
+RAIL_CLEARANCE_M = 0.02
+"""The torso's lower face stays this far above the top of a rail that runs under it, m (the
+executed torso dips and rolls by a centimetre or so against the plan in single support)."""
+
+TORSO_CORRIDOR_SLACK_M = 0.01
+"""A rail runs under the torso when its axis passes within the torso's half width plus the rail's
+radius plus this (lateral sway and yaw) of the straight start-to-goal path, m."""
+
+
+def _segment_distance_2d(p0, p1, q0, q1) -> float:
+    """Shortest distance between the segments p0-p1 and q0-q1 in the plane, m."""
+    p0, p1, q0, q1 = (np.asarray(v, float)[:2] for v in (p0, p1, q0, q1))
+
+    def point_seg(x, a, b):
+        ab = b - a
+        t = 0.0 if ab @ ab < 1e-18 else float(np.clip((x - a) @ ab / (ab @ ab), 0.0, 1.0))
+        return float(np.linalg.norm(x - a - t * ab))
+
+    d1, d2 = p1 - p0, q1 - q0
+    cross = d1[0] * d2[1] - d1[1] * d2[0]
+    if abs(cross) > 1e-12:  # proper crossing?
+        w = q0 - p0
+        t = (w[0] * d2[1] - w[1] * d2[0]) / cross
+        u = (w[0] * d1[1] - w[1] * d1[0]) / cross
+        if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
+            return 0.0
+    return min(point_seg(p0, q0, q1), point_seg(p1, q0, q1), point_seg(q0, p0, p1), point_seg(q1, p0, p1))
+
+
+def rails_under_torso(scenario: Scenario, robot: RobotInfo) -> list[int]:
+    """Rails whose axis passes under the torso's straight path from start to goal (within its half
+    width + the rail radius + :data:`TORSO_CORRIDOR_SLACK_M`)."""
+    a = robot.torso_position_W(scenario.start, scenario.surface)
+    b = robot.torso_position_W(scenario.goal, scenario.surface)
+    reach = float(robot.torso_half_extent_B[1]) + RAIL_RADIUS_M + TORSO_CORRIDOR_SLACK_M
+    return [i for i, r in enumerate(scenario.handrails) if _segment_distance_2d(a, b, *r.axis_W(scenario.surface)) < reach]
+
+
+def torso_floor_z(scenario: Scenario, robot: RobotInfo) -> float:
+    """Lowest torso-origin height (world z, m) at which the torso's lower face clears, by
+    :data:`RAIL_CLEARANCE_M`, every rail under its path (:func:`rails_under_torso`); -inf when none.
+
+    A global bound, not a local one: the planner's Eq. 20 family bounds the height over the
+    surface only, and a torso that dips over a rail strikes it (the env's ``collision``)."""
+    tops = [max(p[2] for p in scenario.handrails[i].axis_W(scenario.surface)) + RAIL_RADIUS_M
+            for i in rails_under_torso(scenario, robot)]
+    if not tops:
+        return -np.inf
+    return float(max(tops) + robot.torso_half_extent_B[2] + RAIL_CLEARANCE_M)

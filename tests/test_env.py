@@ -689,3 +689,28 @@ def test_set_state_observes_the_new_state_and_checks_its_input():
     bad[3] = np.nan
     with pytest.raises(ValueError, match=r"qvel has a non-finite value at index \[3\]"):
         u.set_state(u.data.qpos, bad)
+
+
+# ----------------------------------------------------------------------------- bad input (issue 24)
+def test_bool_actions_are_numbers():
+    env_b, env_f = gym.make("EvaHandrail-v0"), gym.make("EvaHandrail-v0")
+    env_b.reset(seed=0), env_f.reset(seed=0)
+    a = np.array([True, False, True, True, False, False, True, True])
+    ob, rb, *_ = env_b.step(a)
+    of, rf, *_ = env_f.step(a.astype(np.float64))
+    assert np.array_equal(ob, of) and rb == rf
+    env_b.close(), env_f.close()
+
+
+@pytest.mark.parametrize("kwargs,field", [({"width": -10, "render_mode": "rgb_array"}, "width"), ({"height": 0}, "height"),
+                                          ({"width": 5000}, "width"), ({"height": 2.5}, "height"),
+                                          ({"camera_name": "nope"}, "camera_name"), ({"camera_name": 3}, "camera_name")])
+def test_render_arguments_checked_in_the_constructor(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        gym.make("EvaHandrail-v0", **kwargs)
+
+
+def test_unreachable_goal_is_refused_with_the_planners_test():
+    far = load_scenario("along_rail").replace(goal={"position": [10.0, 0.0], "rpy": [0, 0, 0]})
+    with pytest.raises(ScenarioError, match="goal: unreachable.*Eq. 13 box"):
+        gym.make("EvaHandrail-v0", scenario=far)

@@ -19,8 +19,11 @@ from eva_gym.scenario import load_scenario
 
 @pytest.fixture(scope="module")
 def consistency_result():
-    res = plan_scenario("consistency")
+    seen = []
+    res = plan_scenario("consistency", progress=lambda stage, k, n: seen.append((stage, k)))
     assert res.success, res.reason
+    # the progress callback saw each tried candidate built, solved and done, in order
+    assert seen == [(st, k) for k in range(len(res.attempts)) for st in ("build", "solve", "done")]
     return res
 
 
@@ -481,3 +484,25 @@ def test_solver_that_refuses_its_options_reports_no_iterations():
     (a,) = res.attempts
     assert a["status"].startswith("Invalid_Option") and "linear_solver = 'ma57'" in a["status"]
     assert a["iterations"] == 0 and res.iterations == 0 and a["worst_constraint"] == ""
+
+
+def test_goal_yaw_is_the_nearest_turn_from_the_start():
+    # a file may give yaws on either side of +/-pi: the planner turns 0.18 rad, not 6.1 the long way
+    from baselines.planner.formulation import Boundary
+    from eva_gym.robot import robot_info
+
+    sc = load_scenario("along_rail")
+    d = sc.to_dict()
+    d["start"]["rpy"], d["goal"]["rpy"] = [0, 0, 3.0], [0, 0, -3.1]
+    b = Boundary.of(type(sc).from_dict(d), robot_info())
+    assert b.thg[2] - b.th0[2] == pytest.approx(2 * np.pi - 6.1)
+
+
+def test_a_start_below_the_rail_floor_is_refused_naming_the_field():
+    # a rail under the torso's path at a 0.10 m standoff: the nominal height (0.50 m) puts the
+    # torso's lower face into it; the planner says which field to raise, before any solve
+    sc = load_scenario("along_rail")
+    mid = sc.replace(handrails=[r.to_dict() for r in sc.handrails] + [{"start": [-0.4, 0.0], "end": [1.4, 0.0], "standoff": 0.1}])
+    res = plan_scenario(mid)
+    assert not res.success and res.reason.startswith("start.position") and "rail(s) [2]" in res.reason
+    assert res.attempts == []

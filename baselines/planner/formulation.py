@@ -46,6 +46,8 @@ import numpy as np
 
 from eva_gym.robot import RobotInfo, rpy_to_matrix
 from eva_gym.scenario import Scenario
+from eva_gym.reach import start_holds
+from eva_gym.scene import torso_floor_z
 
 from . import constraints as C
 from .costs import GAUSS_S, GAUSS_W, SWING_LIFT_WEIGHT, eq9_integrand
@@ -89,13 +91,19 @@ class Boundary:
 
     @staticmethod
     def of(scenario: Scenario, robot: RobotInfo) -> "Boundary":
-        """Scenario poses are the torso origin; Eq. 6's r is the system CoM: r = o + R c."""
+        """Scenario poses are the torso origin; Eq. 6's r is the system CoM: r = o + R c. A hand
+        starts on its hold (:func:`eva_gym.reach.start_holds`, what the env's start state holds);
+        a hand that starts free, at its nominal site o0 + R0 p_bar."""
         o0 = robot.torso_position_W(scenario.start, scenario.surface)
         og = robot.torso_position_W(scenario.goal, scenario.surface)
         R0, Rg = rpy_to_matrix(scenario.start.rpy), rpy_to_matrix(scenario.goal.rpy)
-        return Boundary(o0 + R0 @ robot.com_offset_B, og + Rg @ robot.com_offset_B,
-                        np.array(scenario.start.rpy, float), np.array(scenario.goal.rpy, float),
-                        {h: o0 + R0 @ robot.p_bar_B[h] for h in HANDS})
+        holds = start_holds(scenario, robot)
+        th0, thg = np.array(scenario.start.rpy, float), np.array(scenario.goal.rpy, float)
+        # the goal's yaw as the nearest turn from the start's (a file may say 3.0 -> -3.1 rad: 0.18
+        # rad, not 6.1 the other way round)
+        thg[2] = th0[2] + float(np.angle(np.exp(1j * (thg[2] - th0[2]))))
+        return Boundary(o0 + R0 @ robot.com_offset_B, og + Rg @ robot.com_offset_B, th0, thg,
+                        {h: holds[h].point_W.copy() if h in holds else o0 + R0 @ robot.p_bar_B[h] for h in HANDS})
 
 
 def seed_durations(tl: Timeline, T: float, prm: PlannerParameters) -> np.ndarray:
@@ -498,8 +506,14 @@ class Formulation:
             res = box.map(n_mid)(TM, mid, p_mid)
             nlp.con(f"box_mid_{h}", res, np.tile(-eps + prm.box_margin_m, n_mid), np.tile(eps - prm.box_margin_m, n_mid))
         sf = scenario.surface
-        clear = r_all[2, :] - sf.height - sf.slope[0] * r_all[0, :] - sf.slope[1] * r_all[1, :]
-        nlp.con("safety_distance", clear, robot.safety_distance_m + prm.safety_margin_m, np.inf)
+        # the height h is in the bound, not the expression: tasks on surfaces of other heights share a solver
+        clear = r_all[2, :] - sf.slope[0] * r_all[0, :] - sf.slope[1] * r_all[1, :]
+        nlp.con("safety_distance", clear, sf.height + robot.safety_distance_m + prm.safety_margin_m, np.inf)
+        # rails under the torso's path: its lower face clears them (eva_gym.scene.torso_floor_z,
+        # on the torso origin o = r - R c; with the attitude near level, o_z = r_z - c_z)
+        # always present (a -inf bound when no rail runs under the path): the task's rails change
+        # a bound, not the NLP's structure, so its solver is shared
+        nlp.con("rail_clearance", r_all[2, :], torso_floor_z(scenario, robot) + float(robot.com_offset_B[2]), np.inf)
 
         # ---------------------------------------------------------------- force limits (Eq. 18)
         if prm.contact_model != "none":
@@ -539,8 +553,11 @@ class Formulation:
         initial guess or NLP parameters, so variants of one task share a built solver."""
         sc, tl = self.sc, self.tl
         kinds = {h: tuple(self.sites[g].is_rail for g in self.cand.rails[h]) for h in HANDS}
+        surface = sc.surface.to_dict()
+        if not sc.surface.graspable:  # the height is only in a bound then (Eq. 20's, rail_clearance's)
+            surface.pop("height", None)
         return repr((sorted(self.prm.to_dict().items()), tl.to_dict(), self.substeps, kinds,
-                     sc.surface.to_dict(), sc.weights.to_dict(), self.robot.total_mass_kg,
+                     surface, sc.weights.to_dict(), self.robot.total_mass_kg,
                      np.round(self.robot.inertia_nominal_B, 12).tolist(), len(self.nlp.p_val)))
 
     def _solver(self, warm: bool):

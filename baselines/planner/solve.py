@@ -22,7 +22,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from eva_gym.robot import RobotInfo, robot_info, rpy_to_matrix
-from eva_gym.scenario import Scenario, load_scenario
+from eva_gym.scenario import Scenario, ScenarioError, load_scenario
+from eva_gym import reach
+from eva_gym.scene import RAIL_CLEARANCE_M, rails_under_torso, torso_floor_z
+from eva_gym.reach import box_interval, box_meets, goal_unreachable  # noqa: F401  (goal_unreachable: the planner's API)
 
 from . import constraints as C
 from .formulation import Boundary, Candidate, Formulation, linear_solver_problem, min_jerk, seed_durations
@@ -80,49 +83,17 @@ def _distance(g: C.Graspable, p: np.ndarray, sc: Scenario) -> float:
 
 def meets_box(g: C.Graspable, sc: Scenario, o_W: np.ndarray, R: np.ndarray, p_bar_B: np.ndarray,
               eps: np.ndarray) -> bool:
-    """Whether some point of graspable ``g`` (its whole axis segment, or the surface's grasp plane)
-    lies in the Eq. 13 box |R^T (p - o) - p_bar| <= eps of a torso at (o, R)."""
+    """Whether some point of graspable ``g`` lies in the Eq. 13 box of a torso at (o, R)
+    (:mod:`eva_gym.reach`, the one definition)."""
     if g.is_rail:
-        # R^T (a + s u - o) - p_bar = r0 + s d, s in [0, L]: the box is an interval in s per axis
-        r0 = R.T @ (g.a_W - o_W) - p_bar_B
-        d = R.T @ (g.b_W - g.a_W)  # s in [0, 1] along the segment
-        lo, hi = 0.0, 1.0
-        for k in range(3):
-            if abs(d[k]) < 1e-12:
-                if abs(r0[k]) > eps[k]:
-                    return False
-                continue
-            a, b = sorted(((-eps[k] - r0[k]) / d[k], (eps[k] - r0[k]) / d[k]))
-            lo, hi = max(lo, a), min(hi, b)
-        return lo <= hi
-    # the grasp plane crosses the box: its corners lie on both sides (or on it)
-    n = sc.surface.normal_at()
-    base = C.surface_point(sc, np.zeros(2))
-    corners = np.array([o_W + R @ (p_bar_B + eps * np.array(sg)) for sg in itertools.product((-1, 1), repeat=3)])
-    side = (corners - base) @ n
-    return bool(side.min() <= 0.0 <= side.max())
+        return box_interval(g.a_W, g.b_W, o_W, R, p_bar_B, eps) is not None
+    return box_meets(sc, g.gid, o_W, R, p_bar_B, eps)
 
 
 def goal_graspables(sc: Scenario, robot: RobotInfo, sites: dict | None = None) -> dict[str, list[int]]:
-    """Per hand, the graspables that meet its Eq. 13 box at the goal pose. Every hand holds its
-    last grasp at T (Table 1's box holds there too), so a hand with none makes the task
-    infeasible for any N and T: a proof, not a heuristic."""
-    sites = sites or {g.gid: g for g in C.graspables(sc)}
-    og = robot.torso_position_W(sc.goal, sc.surface)
-    Rg = rpy_to_matrix(sc.goal.rpy)
-    eps = np.asarray(robot.workspace_half_extent_m, float)
-    return {h: [gid for gid, g in sites.items() if meets_box(g, sc, og, Rg, robot.p_bar_B[h], eps)] for h in HANDS}
-
-
-def goal_unreachable(sc: Scenario, robot: RobotInfo | None = None, goal_ok: dict | None = None) -> str:
-    """Why the goal cannot be held (a hand whose box at the goal pose meets no graspable), or ''
-    (``goal_ok``: :func:`goal_graspables`, if at hand)."""
-    robot = robot or robot_info()
-    bad = [h for h, gids in (goal_ok or goal_graspables(sc, robot)).items() if not gids]
-    if not bad:
-        return ""
-    return (f"at the goal pose no graspable meets the Eq. 13 box of the {' and '.join(bad)} hand "
-            f"(half extent {np.round(robot.workspace_half_extent_m, 3).tolist()} m), which holds its last grasp at T")
+    """Per hand, the graspables that meet its Eq. 13 box at the goal pose
+    (:func:`eva_gym.reach.goal_graspables`; ``sites`` is accepted for the old signature)."""
+    return reach.goal_graspables(sc, robot)
 
 
 def start_graspables(sc: Scenario, robot: RobotInfo, sites: dict) -> tuple[dict, str]:
@@ -254,8 +225,13 @@ def plan_from_solution(sc: Scenario, prm: PlannerParameters, form: Formulation, 
     )
 
 
-def plan_scenario(scenario, params: PlannerParameters | None = None, robot: RobotInfo | None = None) -> PlanResult:
-    """Plan a scenario (name, path or Scenario). Never raises for an infeasible task."""
+def plan_scenario(scenario, params: PlannerParameters | None = None, robot: RobotInfo | None = None,
+                  progress=None) -> PlanResult:
+    """Plan a scenario (name, path or Scenario). Never raises for an infeasible task.
+
+    ``progress``: called as ``progress(stage, k, n)`` with stage ``"build"`` before candidate k
+    (of n ranked candidates) is built, ``"solve"`` before it is solved and ``"done"`` after;
+    the search stops at the first success, so fewer than n may run."""
     t0 = time.perf_counter()
     sc = load_scenario(scenario)
     prm = params or PlannerParameters()
@@ -275,14 +251,28 @@ def plan_scenario(scenario, params: PlannerParameters | None = None, robot: Robo
         return fail(f"duration T = {sc.duration} s is shorter than the {2 * (sc.grasps_per_hand - 1)} swings "
                     f"(swing_min_s) and double-support minima need ({t_min:.2f} s): T is too short for N = "
                     f"{sc.grasps_per_hand}")
-    cands, why = candidates(sc, rb, prm)
+    floor = torso_floor_z(sc, rb)
+    for field, pose in (("start", sc.start), ("goal", sc.goal)):
+        z = float(rb.torso_position_W(pose, sc.surface)[2])
+        if z < floor - 1e-6:
+            return fail(f"{field}.position: the torso origin at z = {z:.3f} m is below {floor:.3f} m, the height at which "
+                        f"its lower face clears rail(s) {rails_under_torso(sc, rb)} under its path by "
+                        f"{RAIL_CLEARANCE_M} m (eva_gym.scene.torso_floor_z): give {field}.position a z of at least that")
+    try:
+        cands, why = candidates(sc, rb, prm)
+    except ScenarioError as e:  # a start hold no box meets (eva_gym.reach.start_holds)
+        return fail(str(e))
     if not cands:
         return fail(why)
     sites = {g.gid: g for g in C.graspables(sc)}
     attempts, best, best_cost, last, best_warm = [], None, np.inf, None, None
-    for cand in cands:
+    report = progress or (lambda stage, k, n: None)
+    for k, cand in enumerate(cands):
+        report("build", k, len(cands))
         form = Formulation(sc, rb, prm, cand, sites)
+        report("solve", k, len(cands))
         sol = form.solve()
+        report("done", k, len(cands))
         row = {"candidate": cand.describe(), "status": sol.status, "iterations": sol.iterations,
                "solve_time_s": sol.solve_time_s, "solve_cpu_s": sol.solve_cpu_s, "build_time_s": sol.build_time_s,
                "cost": sol.cost,
