@@ -8,6 +8,9 @@ a random torso twist per seed, recorded in the env spec so ``dataset.recover_env
 recreates the same env) and saves observations, actions, rewards, terminations, truncations and
 a fixed-shape subset of the infos (``INFO_KEYS``). Datasets go to ``MINARI_DATASETS_PATH`` (or
 ``--root``). ``load_demos(dataset_id)`` loads one; ``train.demos.load_transitions`` reads them too.
+An existing dataset of that id is refused unless ``--overwrite``, and replaced only once the new
+one is complete; a bad argument is refused in one line (exit status 2) before any episode. A
+progress bar counts the episodes on a terminal (``--quiet``: none).
 
 ``--action-noise SIGMA`` executes the expert's action plus N(0, SIGMA^2) on its continuous entries
 (:class:`baselines.perturb.ActionNoise`, also in the env spec) and records the clean one: DART
@@ -19,14 +22,18 @@ only, a policy leaves the demonstrated states within a few grasps and never sees
 """
 from __future__ import annotations
 
-import argparse
 import os
 import sys
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import eva_gym  # noqa: F401
+from eva_gym.cli import (ArgumentParser, UsageError, atomic_dir, command, existing_output, integer, number, progress,
+                         refuse_existing, refuse_file)
 from eva_gym.scenario import HANDS
 
 from .perturb import START_KICK, ActionNoise, StartKick, _check
@@ -35,8 +42,9 @@ from .expert import PlanExpert
 from .reach import ReachExpert
 
 DEFAULT_IDS = {"EvaHandrail-v0": "eva/handrail-expert-v0", "EvaMultiHandrail-v0": "eva/multihandrail-expert-v0",
-               "EvaReach-v0": "eva/reach-expert-v0"}
+               "EvaReach-v0": "eva/reach-expert-v0", "EvaCrawl-v0": "eva/crawl-expert-v0"}
 """The envs with an expert, and their default dataset ids."""
+PROG = "python -m baselines.demos"
 
 
 def _flat_info(info: dict) -> dict:
@@ -66,12 +74,16 @@ def _make_callback():
     return EvaStepData
 
 
+def _check_env(env_id: str) -> None:
+    if env_id not in DEFAULT_IDS:
+        raise ValueError(f"env: expected one of {sorted(DEFAULT_IDS)}, got {env_id!r}")
+
+
 def make_env(env_id: str, kick_v_mps: float = START_KICK[0], kick_w_radps: float = START_KICK[1], action_noise: float = 0.0,
              **kw) -> gym.Env:
     """The demo env: gym.make(env_id) with a StartKick, and an ActionNoise when ``action_noise`` > 0
     (both in env.spec, so Minari can recreate them)."""
-    if env_id not in DEFAULT_IDS:
-        raise ValueError(f"env: expected one of {sorted(DEFAULT_IDS)}, got {env_id!r}")
+    _check_env(env_id)
     _check("action_noise", action_noise)
     env = StartKick(gym.make(env_id, **kw), v_mps=kick_v_mps, w_radps=kick_w_radps)
     return ActionNoise(env, sigma=action_noise) if action_noise > 0 else env
@@ -85,43 +97,141 @@ def make_expert(env_id: str, env):
     return ReachExpert(env)
 
 
+def dataset_dir(dataset_id: str) -> Path:
+    """Where Minari keeps ``dataset_id`` (``MINARI_DATASETS_PATH``, else ~/.minari/datasets),
+    without creating anything (minari's own lookup makes the root folder)."""
+    root = os.environ.get("MINARI_DATASETS_PATH") or os.path.join(os.path.expanduser("~"), ".minari", "datasets")
+    return Path(root) / dataset_id
+
+
+def check_dataset_id(dataset_id: str, flag: str = "--out") -> str:
+    """``dataset_id`` if Minari accepts it as a dataset id, else a :class:`~eva_gym.cli.UsageError`."""
+    from minari.dataset.minari_dataset import parse_dataset_id
+
+    try:
+        if not dataset_id.strip():
+            raise ValueError
+        parse_dataset_id(dataset_id)
+    except ValueError:
+        raise UsageError(f"{flag} {dataset_id!r}: expected a Minari dataset id NAMESPACE/NAME-vVERSION (letters, digits, "
+                         "'-' and '_'), e.g. eva/handrail-expert-v0") from None
+    return dataset_id
+
+
+@contextmanager
+def _datasets_root(root: Path):
+    """MINARI_DATASETS_PATH set to ``root`` for the block."""
+    old = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(root)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = old
+
+
 def collect(env_id: str, episodes: int, dataset_id: str | None = None, seed: int = 0, action_noise: float = 0.0,
-            **env_kw):
+            overwrite: bool = False, quiet: bool = False, workers: int = 1, address: str | None = None, **env_kw):
     """Roll the expert out for ``episodes`` seeds (seed, seed+1, ...) and create the Minari dataset.
 
     ``action_noise`` > 0: the env executes the expert's action plus that much Gaussian noise
-    (:func:`make_env`), the dataset records the expert's own. Returns the dataset and, per
-    episode, whether the expert succeeded (``info["is_success"]``, or for a crawl a final torso
-    error <= 3 cm)."""
+    (:func:`make_env`), the dataset records the expert's own. An existing dataset of that id is
+    refused (FileExistsError, before any episode) unless ``overwrite``; it is replaced only once
+    the new one is complete. A progress bar counts the episodes on a terminal (not ``quiet``).
+    Returns the dataset and, per episode, whether the expert succeeded (``info["is_success"]``,
+    or for a crawl a final torso error <= 3 cm).
+
+    ``EvaCrawl-v0`` (a new task per seed) is labelled by :mod:`baselines.labelling`: each episode
+    planned and executed as a Ray task on ``workers`` CPUs (embedded Ray, or the cluster at
+    ``address``; 0: in this process), failed tasks logged, an interrupted run resumed."""
     import minari
     from minari import DataCollector
 
-    if not isinstance(episodes, int) or episodes < 1:
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes: expected an integer >= 1, got {episodes!r}")
-    dataset_id = dataset_id or DEFAULT_IDS.get(env_id)
+    _check_env(env_id)
+    dataset_id = check_dataset_id(dataset_id or DEFAULT_IDS[env_id], "dataset_id")
+    target = dataset_dir(dataset_id)
+    if existing_output(target) is not None and not overwrite:
+        raise FileExistsError(f"dataset {dataset_id}: {target} {existing_output(target)}; pass overwrite=True "
+                              "(--overwrite) to replace it")
+    if env_id == "EvaCrawl-v0":
+        return _collect_crawl(env_id, episodes, dataset_id, target, seed, action_noise, overwrite, quiet, workers,
+                              address, env_kw)
     env = make_env(env_id, action_noise=action_noise, **env_kw)
     col = DataCollector(env, step_data_callback=_make_callback(), record_infos=True)
-    expert = make_expert(env_id, env)
-    succ = []
-    for k in range(episodes):
-        obs, info = col.reset(seed=seed + k)
-        expert.reset()
-        done = False
-        while not done:
-            obs, r, term, trunc, info = col.step(expert(obs, info))
-            done = term or trunc
-        succ.append(bool(info["is_success"]) or (env_id in ENV_SCENARIO and float(env.unwrapped.position_error_m) <= 0.03))
-    if dataset_id in minari.list_local_datasets():
-        minari.delete_dataset(dataset_id)
-    name = type(expert).__name__
-    ds = col.create_dataset(dataset_id=dataset_id, algorithm_name=f"{name} ({type(expert).__module__})",
-                            author="eva-gym", code_permalink="baselines/demos.py",
-                            description=f"{name} on {env_id}: {episodes} episodes, seeds {seed}..{seed + episodes - 1}, "
-                                        "StartKick start perturbation"
-                                        + (f", ActionNoise sigma {action_noise} on the executed actions (recorded: the "
-                                           "expert's clean ones)." if action_noise > 0 else "."))
-    col.close()
-    return ds, succ
+    try:
+        expert = make_expert(env_id, env)
+        succ = []
+        bar = progress(range(episodes), desc=dataset_id, unit="episode", quiet=quiet)
+        for k in bar:
+            obs, info = col.reset(seed=seed + k)
+            expert.reset()
+            done = False
+            while not done:
+                obs, r, term, trunc, info = col.step(expert(obs, info))
+                done = term or trunc
+            succ.append(bool(info["is_success"]) or (env_id in ENV_SCENARIO and float(env.unwrapped.position_error_m) <= 0.03))
+            bar.set_postfix_str(f"expert succeeded {sum(succ)}/{len(succ)}", refresh=False)
+        _ensure_namespace(dataset_id)
+        name = type(expert).__name__
+        with atomic_dir(target, overwrite) as tmp, tempfile.TemporaryDirectory(dir=tmp) as staging:
+            with _datasets_root(Path(staging)):  # Minari writes STAGING/<id>/; moved into place complete
+                col.create_dataset(dataset_id=dataset_id, algorithm_name=f"{name} ({type(expert).__module__})",
+                                   author="eva-gym", code_permalink="baselines/demos.py",
+                                   description=f"{name} on {env_id}: {episodes} episodes, seeds {seed}..{seed + episodes - 1}, "
+                                               "StartKick start perturbation"
+                                               + (f", ActionNoise sigma {action_noise} on the executed actions (recorded: the "
+                                                  "expert's clean ones)." if action_noise > 0 else "."))
+            for part in (Path(staging) / dataset_id).iterdir():
+                os.replace(part, tmp / part.name)
+    finally:
+        col.close()
+    return minari.load_dataset(dataset_id), succ
+
+
+def _ensure_namespace(dataset_id: str) -> None:
+    from minari.namespace import create_namespace, list_local_namespaces
+
+    namespace = dataset_id.rsplit("/", 1)[0] if "/" in dataset_id else None
+    if namespace and namespace not in list_local_namespaces():
+        create_namespace(namespace)
+
+
+def _collect_crawl(env_id, episodes, dataset_id, target, seed, action_noise, overwrite, quiet, workers, address, env_kw):
+    import minari
+
+    from . import labelling
+
+    stage = labelling.staging_dir(target)
+    if overwrite:
+        labelling.remove_staging(stage)
+    recs = labelling.run(env_id, list(range(seed, seed + episodes)), stage, workers=workers, address=address,
+                         action_noise=action_noise, env_kwargs=env_kw, quiet=quiet)
+    if not recs:
+        raise RuntimeError(f"{dataset_id}: no episode ran (every plan failed: {stage / 'log.jsonl'})")
+    _ensure_namespace(dataset_id)
+    env = make_env(env_id, action_noise=action_noise, **env_kw)
+    try:
+        with atomic_dir(target, overwrite) as tmp, tempfile.TemporaryDirectory(dir=tmp) as staging:
+            with _datasets_root(Path(staging)):
+                minari.create_dataset_from_buffers(
+                    dataset_id=dataset_id, buffer=labelling.buffers(recs), env=env, algorithm_name="PlanExpert "
+                    "(baselines.expert) on baselines.rollout.plan_for", author="eva-gym",
+                    code_permalink="baselines/labelling.py",
+                    description=f"PlanExpert on {env_id}: seeds {seed}..{seed + episodes - 1} ({len(recs)} planned), "
+                                "a drawn task per seed (info task_seed / task_level; options.scenario), StartKick"
+                                + (f", ActionNoise sigma {action_noise} (recorded: the expert's clean actions)."
+                                   if action_noise > 0 else "."))
+            for part in (Path(staging) / dataset_id).iterdir():
+                os.replace(part, tmp / part.name)
+    finally:
+        env.close()
+    (target / "labelling_log.jsonl").write_text((stage / "log.jsonl").read_text())
+    labelling.remove_staging(stage)
+    return minari.load_dataset(dataset_id), [bool(r["success"]) for r in recs]
 
 
 def load_demos(dataset_id: str):
@@ -131,21 +241,41 @@ def load_demos(dataset_id: str):
     return minari.load_dataset(dataset_id)
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m baselines.demos", description=__doc__.splitlines()[0])
+def parse_args(argv=None):
+    """The command line (every option here; checks that need no episode included)."""
+    ap = ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     ap.add_argument("--env", default="EvaHandrail-v0", choices=sorted(DEFAULT_IDS))
-    ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--episodes", type=integer(1), default=10, help="episodes to record (>= 1)")
     ap.add_argument("--out", default=None, help="Minari dataset id (default per env, e.g. eva/handrail-expert-v0)")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing dataset of that id")
+    ap.add_argument("--seed", type=integer(0), default=0, help="first reset seed (>= 0)")
     ap.add_argument("--root", default=None, help="datasets folder (sets MINARI_DATASETS_PATH)")
-    ap.add_argument("--action-noise", type=float, default=0.0, metavar="SIGMA",
+    ap.add_argument("--action-noise", type=number(0), default=0.0, metavar="SIGMA",
                     help="execute the expert's action + N(0, SIGMA^2) on its continuous entries, record the clean one (DART)")
+    ap.add_argument("--workers", type=integer(0), default=1,
+                    help="EvaCrawl-v0: Ray workers, one CPU each (embedded Ray; 0: no Ray, in this process)")
+    ap.add_argument("--address", default=None, help="EvaCrawl-v0: join the Ray cluster at this address (ray.init(address))")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
     a = ap.parse_args(argv)
-    if not (np.isfinite(a.action_noise) and a.action_noise >= 0):
-        ap.error(f"--action-noise: expected a finite number >= 0, got {a.action_noise}")
+    if a.env != "EvaCrawl-v0" and (a.workers != 1 or a.address):
+        raise UsageError(f"--workers / --address: only for --env EvaCrawl-v0 (its tasks are planned in parallel), not {a.env}")
+    a.out = check_dataset_id(DEFAULT_IDS[a.env] if a.out is None else a.out)
+    if a.root is not None:
+        if not a.root.strip():
+            raise UsageError("--root '': expected a folder path")
+        refuse_file(a.root, "--root")
+    return a
+
+
+@command(PROG)
+def main(argv=None) -> int:
+    a = parse_args(argv)
     if a.root:
         os.environ["MINARI_DATASETS_PATH"] = a.root
-    ds, succ = collect(a.env, a.episodes, a.out, a.seed, action_noise=a.action_noise)
+    target = dataset_dir(a.out)
+    refuse_existing(target, a.overwrite, shown=f"{a.out} (dataset folder {target})")
+    ds, succ = collect(a.env, a.episodes, a.out, a.seed, action_noise=a.action_noise, overwrite=a.overwrite, quiet=a.quiet,
+                       workers=a.workers, address=a.address)
     print(f"{ds.spec.dataset_id}: {ds.total_episodes} episodes, {ds.total_steps} steps, "
           f"expert succeeded in {sum(succ)}/{len(succ)}")
     return 0

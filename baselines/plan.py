@@ -1,37 +1,78 @@
 """CLI: plan a scenario with the phase-based NLP planner and write the plan, a summary and figures.
 
-    python -m baselines.plan SCENARIO [--out DIR] [--grasps N] [--hessian exact|limited-memory]
+    python -m baselines.plan SCENARIO [--out DIR] [--overwrite] [--grasps N] [--hessian exact|limited-memory]
+                             [--max-cpu-time S] [--linear-solver NAME] [--hsllib PATH] [--no-figures] [--quiet]
 
 SCENARIO is a built-in name (along_rail, consistency, multi_rail, surface, ...) or a YAML path.
 Writes DIR/plan.npz, DIR/plan.json, DIR/summary.json and DIR/*.png (default DIR:
-results/planner/<scenario>[_N<n>]). Exit status 0 on success, 1 when no plan was found.
+results/planner/<scenario>[_N<n>]); a DIR holding an earlier output is refused unless
+``--overwrite``, and is replaced only once the new one is complete. A bad argument or scenario is
+refused in one line (exit status 2) before anything is built. Exit status 0 on success, 1 when no
+plan was found (DIR/summary.json says why). A progress bar counts the candidates' builds and
+solves on a terminal (``--quiet``: none).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
-from baselines.planner.parameters import LINEAR_SOLVERS, PlannerParameters
+from baselines.planner.parameters import LINEAR_SOLVERS, PlannerParameterError, PlannerParameters
 from baselines.planner.solve import plan_scenario
+from eva_gym import cli
 from eva_gym.scenario import load_scenario
 
+PROG = "python -m baselines.plan"
 
-def main(argv=None) -> int:
-    """Parse arguments, plan, write outputs; returns the exit status."""
-    ap = argparse.ArgumentParser(prog="python -m baselines.plan", description=__doc__.splitlines()[0])
-    ap.add_argument("scenario")
+
+def parse_args(argv=None):
+    ap = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument("scenario", help="a built-in name or a YAML path")
     ap.add_argument("--out", default=None, help="output folder (default results/planner/<scenario>)")
-    ap.add_argument("--grasps", type=int, default=None, help="override grasps_per_hand (N)")
+    ap.add_argument("--overwrite", action="store_true", help="replace an earlier output in --out")
+    ap.add_argument("--grasps", type=cli.integer(1), default=None, help="override grasps_per_hand (N >= 1)")
     ap.add_argument("--hessian", default=None, choices=("exact", "limited-memory"))
-    ap.add_argument("--max-cpu-time", type=float, default=None, help="IPOPT max_cpu_time per solve, s")
+    ap.add_argument("--max-cpu-time", type=cli.number(0, lo_open=True), default=None,
+                    help="IPOPT max_cpu_time per solve, s (> 0)")
     ap.add_argument("--linear-solver", default=None, choices=LINEAR_SOLVERS,
                     help="IPOPT's KKT solver (default mumps; the ma* HSL solvers need an HSL library)")
     ap.add_argument("--hsllib", default=None, help="file name or path of the HSL library for --linear-solver ma*")
     ap.add_argument("--no-figures", action="store_true")
-    args = ap.parse_args(argv)
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    return ap.parse_args(argv)
 
+
+@contextmanager
+def planner_progress(quiet: bool = False):
+    """A progress bar over the planner's candidate builds and solves (two steps per candidate):
+    yields the ``progress`` callback of :func:`baselines.planner.solve.plan_scenario`."""
+    bar = cli.progress(total=None, desc="plan", unit="step", quiet=quiet)
+    tried = [0]
+
+    def report(stage: str, k: int, n: int) -> None:
+        if bar.total != 2 * n:
+            bar.reset(total=2 * n)
+        tried[0] = k + 1
+        if stage == "done":
+            bar.update()
+        else:
+            if stage == "solve":
+                bar.update()
+            bar.set_postfix_str(f"candidate {k + 1}: {'building' if stage == 'build' else 'solving'}")
+
+    try:
+        yield report
+        bar.total = bar.n  # the planner stops at the first success: that was all of it
+        bar.set_postfix_str(f"{tried[0]} candidate{'s' if tried[0] != 1 else ''} tried")
+    finally:
+        bar.close()
+
+
+@cli.command(PROG, user_errors=(PlannerParameterError,))
+def main(argv=None) -> int:
+    """Parse arguments, plan, write outputs; returns the exit status."""
+    args = parse_args(argv)
     sc = load_scenario(args.scenario)
     tag = sc.name
     if args.grasps is not None:
@@ -40,30 +81,32 @@ def main(argv=None) -> int:
     kw = {}
     if args.hessian:
         kw["hessian"] = args.hessian
-    if args.max_cpu_time:
+    if args.max_cpu_time is not None:
         kw["max_cpu_time_s"] = args.max_cpu_time
     if args.linear_solver:
         kw["linear_solver"] = args.linear_solver
     if args.hsllib:
         kw["hsllib"] = args.hsllib
     prm = PlannerParameters(**kw)
-    res = plan_scenario(sc, prm)
     out = Path(args.out) if args.out else Path("results/planner") / tag
-    out.mkdir(parents=True, exist_ok=True)
+    cli.refuse_existing(out, args.overwrite)
+    with planner_progress(args.quiet) as report:
+        res = plan_scenario(sc, prm, progress=report)
     summary = {"scenario": sc.name, "grasps_per_hand": sc.grasps_per_hand, "duration_s": sc.duration,
                "success": res.success, "reason": res.reason, "total_time_s": res.total_time_s,
                "solve_time_s": res.solve_time_s, "iterations": res.iterations, "attempts": res.attempts,
-               "command": "python -m baselines.plan " + " ".join(argv if argv is not None else sys.argv[1:])}
-    if res.plan is not None and res.success:
-        viol = res.plan.violations()
-        summary.update({"max_constraint_violation": max(viol.values()), "violations": viol,
-                        "eq9_cost_dense": res.plan.eq9_cost(), "grasp_schedule": res.plan.grasp_schedule(),
-                        "durations_s": [float(x) for x in res.plan.durations_s]})
-        res.plan.save(out / "plan")
-        if not args.no_figures:
-            from baselines.planner.figures import save_figures
-            summary["figures"] = [str(p) for p in save_figures(res.plan, out)]
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
+               "command": f"{PROG} " + " ".join(argv if argv is not None else sys.argv[1:])}
+    with cli.atomic_dir(out, args.overwrite) as tmp:
+        if res.plan is not None and res.success:
+            viol = res.plan.violations()
+            summary.update({"max_constraint_violation": max(viol.values()), "violations": viol,
+                            "eq9_cost_dense": res.plan.eq9_cost(), "grasp_schedule": res.plan.grasp_schedule(),
+                            "durations_s": [float(x) for x in res.plan.durations_s]})
+            res.plan.save(tmp / "plan")
+            if not args.no_figures:
+                from baselines.planner.figures import save_figures
+                summary["figures"] = [str(out / p.name) for p in save_figures(res.plan, tmp)]
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
     print(f"{tag}: success={res.success} solve={res.solve_time_s:.2f}s iterations={res.iterations} "
           f"total={res.total_time_s:.2f}s" + (f" max_violation={summary['max_constraint_violation']:.2e}" if res.success else f" reason={res.reason}"))
     if res.success:

@@ -291,6 +291,9 @@ class Scenario:
             text = path.read_text()
         except OSError as e:
             raise ScenarioError(f"scenario file {str(path)!r}: cannot read ({e.strerror})") from None
+        except UnicodeDecodeError as e:
+            raise ScenarioError(f"scenario file {str(path)!r}: not a text (UTF-8) YAML file (byte {e.start}: "
+                                f"{e.reason})") from None
         try:
             data = yaml.safe_load(text)
         except yaml.YAMLError as e:

@@ -161,7 +161,7 @@ def test_compare_end_to_end_reduced(tmp_path):
     assert f"{1e3 * expert['final_position_error_m']:.1f}" in text
     # a second run reuses the finished agents
     assert main(["--tasks", "EvaHandrail-v0", "--seeds", "0", "--timesteps", "sac=200", "ppo=200",
-                 "--runs", str(tmp_path / "runs"), "--out", str(out)]) == 0
+                 "--runs", str(tmp_path / "runs"), "--out", str(out), "--overwrite"]) == 0
     assert "reused" in (out / "report.md").read_text()
     # ... but not one trained with other hyperparameters than today's YAML
     cfg_path = tmp_path / "runs" / "small" / "EvaHandrail-v0" / "ppo_s0" / "config.yml"
@@ -169,7 +169,7 @@ def test_compare_end_to_end_reduced(tmp_path):
     cfg["hyperparams"]["learning_rate"] = 0.5
     cfg_path.write_text(yaml.safe_dump(cfg))
     assert main(["--tasks", "EvaHandrail-v0", "--seeds", "0", "--timesteps", "sac=200", "ppo=200",
-                 "--runs", str(tmp_path / "runs"), "--out", str(out)]) == 0
+                 "--runs", str(tmp_path / "runs"), "--out", str(out), "--overwrite"]) == 0
     facts = json.loads((out / "metrics.json").read_text())["facts"]["EvaHandrail-v0"]["agents"]
     assert facts["sac"]["reused"] and not facts["ppo"]["reused"]
 

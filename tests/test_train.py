@@ -190,7 +190,7 @@ def test_bc_settings_without_demos_or_for_sac_are_refused(tmp_path):
 
 
 def test_missing_demo_dataset_fails_before_training(tmp_path):
-    with pytest.raises(FileNotFoundError, match="no such local Minari dataset"):
+    with pytest.raises(ConfigError, match="no such local Minari dataset"):
         train(RunSpec("sac", "EvaReach-v0", 10, out=tmp_path / "r", demos="eva/nothing-v0", progress_bar=False))
     assert not (tmp_path / "r" / "model.zip").exists()
 
@@ -358,6 +358,5 @@ def test_curves_refuses_a_malformed_demos_argument(capsys):
     from train import curves
 
     for bad, says in (("eva/a-v0", "expected ID=DATASET"), ("EvaFoo-v0=eva/a-v0", "'EvaFoo-v0' is not a task")):
-        with pytest.raises(SystemExit) as e:
-            curves.main(["--demos", bad])
-        assert e.value.code == 2 and says in capsys.readouterr().err
+        assert curves.main(["--demos", bad]) == 2
+        assert says in capsys.readouterr().err

@@ -1,42 +1,51 @@
 """Train SAC or PPO on an eva_gym task.
 
-    python -m train --algo {sac,ppo} --env ID --timesteps N --seed S [--demos DATASET] [--out DIR]
-                    [--hyperparams key=value ...] [--eval-freq N] [--eval-episodes K]
+    python -m train --algo {sac,ppo} --env ID --timesteps N --seed S [--demos DATASET] [--out DIR] [--overwrite]
+                    [--hyperparams key=value ...] [--eval-freq N] [--eval-episodes K] [--no-progress]
 
 Hyperparameters come from train/hyperparams/{algo}.yml (keyed by env id); --hyperparams overrides.
+A bad argument or setting is refused in one line (exit status 2) before anything is built; an
+existing run folder is refused unless --overwrite, and replaced only when the new run is complete.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 
+from eva_gym import cli
 from train.config import ALGOS, ConfigError, parse_override
 
+PROG = "python -m train"
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m train", description=__doc__.splitlines()[0])
+
+def parse_args(argv=None):
+    p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--algo", required=True, choices=ALGOS)
     p.add_argument("--env", required=True, help="e.g. EvaReach-v0, EvaHandrail-v0, EvaMultiHandrail-v0")
-    p.add_argument("--timesteps", type=int, default=None, help="env steps (default: n_timesteps of the YAML)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--timesteps", type=cli.integer(1), default=None, help="env steps (default: n_timesteps of the YAML)")
+    p.add_argument("--seed", type=cli.integer(0), default=0)
     p.add_argument("--demos", default=None, help="local Minari dataset id: SAC keeps it in its replay buffer; "
                    "both algorithms are behaviour-cloned on it first")
     p.add_argument("--out", default=None, help="run folder (default: runs/{algo}_{env}_s{seed})")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
     p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE")
-    p.add_argument("--eval-freq", type=int, default=None, help="env steps between evaluations (default: 1/10 of the run)")
-    p.add_argument("--eval-episodes", type=int, default=10)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = p.parse_args(argv)
+    p.add_argument("--eval-freq", type=cli.integer(1), default=None,
+                   help="env steps between evaluations (default: 1/10 of the run)")
+    p.add_argument("--eval-episodes", type=cli.integer(1), default=10)
+    p.add_argument("--no-progress", "--quiet", action="store_true", help="no progress bar")
+    return p.parse_args(argv)
 
-    from train.run import RunSpec, train
 
-    try:
-        overrides = dict(parse_override(h) for h in args.hyperparams)
-        out = train(RunSpec(args.algo, args.env, args.timesteps, args.seed, args.out, args.demos, overrides,
-                            args.eval_freq, args.eval_episodes, progress_bar=not args.no_progress))
-    except (ConfigError, ValueError, FileNotFoundError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+@cli.command(PROG, user_errors=(ConfigError,))
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    overrides = dict(parse_override(h) for h in args.hyperparams)
+
+    from train.run import RunSpec, run_folder, train
+
+    spec = RunSpec(args.algo, args.env, args.timesteps, args.seed, args.out, args.demos, overrides, args.eval_freq,
+                   args.eval_episodes, progress_bar=not args.no_progress, overwrite=args.overwrite)
+    cli.refuse_existing(run_folder(spec), args.overwrite)
+    out = train(spec)
     print(f"run saved to {out}/ (model.zip, config.yml, evaluations.csv, eval_curve.png)")
     return 0
 

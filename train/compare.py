@@ -2,7 +2,7 @@
 
     python -m train.compare [--budget small|full] [--tasks ID ...] [--seeds 0 1 2] [--algos sac ppo [ppo_bc]]
                             [--demos ID=DATASET ...] [--timesteps ALGO=N ...] [--train-seed 0]
-                            [--runs runs/compare] [--out DIR]
+                            [--runs runs/compare] [--out DIR] [--overwrite] [--quiet]
 
 Per task: the plan (``results/planner/<scenario>/plan.npz`` when present, else solved), the
 executed expert (:class:`baselines.expert.PlanExpert` with the task's tuned parameters), and per
@@ -13,7 +13,10 @@ are evaluated on the same reset seeds with the same start perturbation
 (:class:`baselines.perturb.StartKick`, the expert benchmark's: a random torso twist within 1 cm/s
 and 0.01 rad/s). Writes (``OUT``: ``results/compare`` for ``--budget full``, whose report is the
 committed one; ``results/compare/small`` for ``small``) ``OUT/report.md``, ``OUT/metrics.json``, ``OUT/metrics.csv`` and per task
-``OUT/timelines_<task>.png`` and ``OUT/paths_<task>.png``.
+``OUT/timelines_<task>.png`` and ``OUT/paths_<task>.png``. An earlier report in ``OUT`` is refused
+unless ``--overwrite``, and is replaced (those files only; other folders in ``OUT`` are kept) once
+the new one is complete. A progress bar counts the stages (plan, each agent, each evaluated
+episode, figures) on a terminal; ``--quiet``: none.
 
 ``ppo_bc`` (opt-in): PPO behaviour-cloned on a task's Minari dataset first, then fine-tuned
 (``train/hyperparams/demos.yml``); ``--demos`` names the dataset per task (default
@@ -38,8 +41,11 @@ from pathlib import Path
 import numpy as np
 
 from baselines.perturb import START_KICK
-
+from eva_gym import cli
+from eva_gym.cli import stage
 from eva_gym.scenario import HANDS
+
+PROG = "python -m train.compare"
 
 TASKS = {"EvaHandrail-v0": "along_rail", "EvaMultiHandrail-v0": "multi_rail"}
 """Crawl tasks and their built-in scenarios (baselines.rollout.ENV_SCENARIO)."""
@@ -65,6 +71,8 @@ BUDGET_NOTE = {"small": "a smoke test of the pipeline, not trained agents",
 DEFAULT_OUT = {"full": Path("results/compare"), "small": Path("results/compare/small")}
 """--out default per budget: the committed report is the full run's; a quickstart (small) run
 writes beside it instead of over it."""
+REPORT_FILES = ("report.md", "metrics.json", "metrics.csv", "timelines_*.png", "paths_*.png")
+"""What a run writes into --out (the folder may hold other reports' folders: those are kept)."""
 KICK = dict(zip(("v_mps", "w_radps"), START_KICK))
 """Start perturbation of every evaluated episode (baselines.perturb.StartKick)."""
 POLICY_COLORS = {"plan": "k", "expert": "tab:blue", "sac": "tab:orange", "ppo": "tab:green", "ppo_bc": "tab:purple"}
@@ -119,7 +127,7 @@ def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path, demo
         small = steps <= 50_000
         # periodic evaluation is the learning curve; a small run only needs its start and end points
         train(RunSpec(ALGOS[algo], env_id, steps, seed, run_dir, demos, eval_freq=steps if small else max(steps // 10, 1),
-                      eval_episodes=2 if small else 10, progress_bar=False))
+                      eval_episodes=2 if small else 10, progress_bar=False, overwrite=True))
     model, vecnorm, cfg = load_run(run_dir)
     act = sb3_policy(model, vecnorm)
     return {"algo": algo, "steps": steps, "seed": seed, "run": str(run_dir), "reused": bool(reused), "demos": demos,
@@ -135,9 +143,15 @@ def _derived(row: dict) -> dict:
     return row
 
 
+def task_stages(algos: list[str], seeds: list[int]) -> int:
+    """How many progress stages :func:`evaluate_task` and the figures count per task."""
+    return 1 + len(algos) + (1 + len(algos)) * len(seeds) + 1
+
+
 def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, steps_over: dict, train_seed: int,
-                  runs: Path, demos: dict | None = None) -> dict:
-    """Plan, expert and agents on one task: metric rows, sequences and paths per policy and seed."""
+                  runs: Path, demos: dict | None = None, bar=None) -> dict:
+    """Plan, expert and agents on one task: metric rows, sequences and paths per policy and seed
+    (``bar``: a progress bar, advanced once per stage, see :func:`task_stages`)."""
     import gymnasium as gym
 
     import eva_gym  # noqa: F401
@@ -151,7 +165,8 @@ def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, 
     scen = TASKS[env_id]
     t0 = time.perf_counter()
     cached = (Path(__file__).resolve().parent.parent / "results" / "planner" / scen / "plan.npz").exists()
-    plan = load_plan(scen)
+    with stage(bar, f"{env_id}: plan" + ("" if cached else " (solving)")):
+        plan = load_plan(scen)
     plan_seq = sequence_from_plan(plan)
     plan_row = _derived(plan_metrics(plan))
     plan_wall = time.perf_counter() - t0
@@ -162,8 +177,9 @@ def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, 
     agents = {}
     for algo in algos:
         steps = agent_steps(algo, env_id, budget, steps_over)
-        agents[algo] = get_agent(algo, env_id, steps, train_seed, runs / budget / env_id / f"{algo}_s{train_seed}",
-                                 (demos or {}).get(env_id) if algo == "ppo_bc" else None)
+        with stage(bar, f"{env_id}: {shown(algo)} ({steps:,} steps; trained unless a finished run is there)"):
+            agents[algo] = get_agent(algo, env_id, steps, train_seed, runs / budget / env_id / f"{algo}_s{train_seed}",
+                                     (demos or {}).get(env_id) if algo == "ppo_bc" else None)
 
     env = StartKick(gym.make(env_id), **KICK)
     eval_wall = {}
@@ -172,11 +188,12 @@ def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, 
         for name, pol in policies.items():
             t1 = time.perf_counter()
             for s in seeds:
-                if name == "expert":
-                    ex = PlanExpert(plan, env, expert_params(scen))
-                    rec = record_episode(env, ex, s, on_reset=ex.reset)
-                else:
-                    rec = record_episode(env, pol, s)
+                with stage(bar, f"{env_id}: {shown(name)} episode, seed {s}"):
+                    if name == "expert":
+                        ex = PlanExpert(plan, env, expert_params(scen))
+                        rec = record_episode(env, ex, s, on_reset=ex.reset)
+                    else:
+                        rec = record_episode(env, pol, s)
                 rows.append({"task": env_id, "policy": name, "seed": s, **_derived(rollout_metrics(rec, plan_seq))})
                 seqs[(name, s)] = rec.grasps
                 paths[(name, s)] = rec.torso_position_W[:, :2]
@@ -450,24 +467,27 @@ def check_demos(tasks: list[str], demos: dict) -> None:
 
 def parse_args(argv=None) -> argparse.Namespace:
     """The command line, with ``--out`` defaulting per budget (DEFAULT_OUT)."""
-    p = argparse.ArgumentParser(prog="python -m train.compare", description=__doc__.splitlines()[0])
+    p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--budget", choices=("small", "full"), default="small")
     p.add_argument("--tasks", nargs="*", default=list(TASKS), help=f"task ids, of {list(TASKS)}")
-    p.add_argument("--seeds", nargs="*", type=int, default=[0, 1, 2], help="evaluation reset seeds")
+    p.add_argument("--seeds", nargs="*", type=cli.integer(0), default=[0, 1, 2], help="evaluation reset seeds")
     p.add_argument("--algos", nargs="*", default=["sac", "ppo"], choices=list(ALGOS))
     p.add_argument("--demos", nargs="*", default=[], metavar="ID=DATASET",
                    help=f"ppo_bc's Minari dataset per task (default {DEFAULT_DEMOS})")
     p.add_argument("--timesteps", nargs="*", default=[], metavar="ALGO=N", help="override the budget's steps per agent")
-    p.add_argument("--train-seed", type=int, default=0)
+    p.add_argument("--train-seed", type=cli.integer(0), default=0)
     p.add_argument("--runs", type=Path, default=Path("runs/compare"))
     p.add_argument("--out", type=Path, default=None,
                    help=f"report folder (default: {DEFAULT_OUT['full']} for --budget full, {DEFAULT_OUT['small']} for small)")
+    p.add_argument("--overwrite", action="store_true", help="replace an earlier report in --out")
+    p.add_argument("--quiet", action="store_true", help="no progress bar nor per-task lines")
     args = p.parse_args(argv)
     if args.out is None:
         args.out = DEFAULT_OUT[args.budget]
     return args
 
 
+@cli.command(PROG)
 def main(argv=None) -> int:
     from train.config import parse_demos
 
@@ -485,33 +505,39 @@ def main(argv=None) -> int:
         if "ppo_bc" in args.algos:
             check_demos(args.tasks, demos)
     except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        raise cli.UsageError(str(e)) from None
+    cli.refuse_file(args.runs, "--runs")
+    cli.refuse_existing(args.out, args.overwrite, owned=REPORT_FILES)
     command = "python -m train.compare " + " ".join(argv if argv is not None else sys.argv[1:])
     t0 = time.perf_counter()
-    args.out.mkdir(parents=True, exist_ok=True)
     policies = ["plan", "expert", *args.algos]
     results = {}
-    for env_id in args.tasks:
-        print(f"[compare] {env_id}", flush=True)
-        res = evaluate_task(env_id, args.seeds, args.algos, args.budget, steps_over, args.train_seed, args.runs, demos)
-        draw_timelines(env_id, res, args.seeds[0], policies, args.out)
-        draw_paths(env_id, res, args.seeds, policies, args.out)
-        results[env_id] = res
-    wall = time.perf_counter() - t0
-    rows = [r for res in results.values() for r in res["rows"]]
-    seqs = {env: {(k if isinstance(k, str) else f"{k[0]}_seed{k[1]}"): v.to_dict() for k, v in res["seqs"].items()}
-            for env, res in results.items()}
-    (args.out / "metrics.json").write_text(json.dumps(_jsonable(
-        {"command": command.strip(), "wall_time_s": wall, "budget": args.budget, "seeds": args.seeds, "kick": KICK,
-         "rows": rows, "facts": {e: r["facts"] for e, r in results.items()}, "grasp_sequences": seqs}), indent=1))
-    keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(args.out / "metrics.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
-    report = write_report(args.out, results, args.seeds, args.algos, args.budget, command.strip(), wall)
-    print(f"[compare] wrote {report} in {wall:.0f} s")
+    total = len(args.tasks) * task_stages(args.algos, args.seeds)
+    with cli.atomic_dir(args.out, args.overwrite, owned=REPORT_FILES) as out, \
+            cli.progress(total=total, desc="compare", unit="stage", quiet=args.quiet) as bar:
+        for env_id in args.tasks:
+            if not args.quiet:
+                bar.write(f"[compare] {env_id}")
+            res = evaluate_task(env_id, args.seeds, args.algos, args.budget, steps_over, args.train_seed, args.runs,
+                                demos, bar)
+            with stage(bar, f"{env_id}: figures"):
+                draw_timelines(env_id, res, args.seeds[0], policies, out)
+                draw_paths(env_id, res, args.seeds, policies, out)
+            results[env_id] = res
+        wall = time.perf_counter() - t0
+        rows = [r for res in results.values() for r in res["rows"]]
+        seqs = {env: {(k if isinstance(k, str) else f"{k[0]}_seed{k[1]}"): v.to_dict() for k, v in res["seqs"].items()}
+                for env, res in results.items()}
+        (out / "metrics.json").write_text(json.dumps(_jsonable(
+            {"command": command.strip(), "wall_time_s": wall, "budget": args.budget, "seeds": args.seeds, "kick": KICK,
+             "rows": rows, "facts": {e: r["facts"] for e, r in results.items()}, "grasp_sequences": seqs}), indent=1))
+        keys = list(dict.fromkeys(k for r in rows for k in r))
+        with open(out / "metrics.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=keys)
+            w.writeheader()
+            w.writerows(rows)
+        write_report(out, results, args.seeds, args.algos, args.budget, command.strip(), wall)
+    print(f"[compare] wrote {args.out / 'report.md'} in {wall:.0f} s")
     return 0
 
 

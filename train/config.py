@@ -6,6 +6,7 @@ with command-line overrides applied and every key checked, so a typo fails befor
 from __future__ import annotations
 
 import ast
+import math
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -32,6 +33,79 @@ class ConfigError(ValueError):
     """A hyperparameter file entry or override is missing, unknown or malformed."""
 
 
+BC_EPISODES = ("all", "successful")
+"""``bc_episodes``: clone every recorded episode, or only those that end in the env's success."""
+
+
+def _is_int(v) -> bool:
+    return (isinstance(v, int) and not isinstance(v, bool)) or (isinstance(v, float) and v.is_integer())
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _int(lo: int) -> tuple[str, Any]:
+    return f"an integer >= {lo}", lambda v: _is_int(v) and v >= lo
+
+
+def _num(lo: float, lo_open: bool = False, hi: float | None = None, none: bool = False) -> tuple[str, Any]:
+    want = f"a number {'>' if lo_open else '>='} {lo:g}" + (f" and <= {hi:g}" if hi is not None else "") + \
+        (", or null" if none else "")
+    return want, lambda v: (none and v is None) or (_is_num(v) and (v > lo if lo_open else v >= lo)
+                                                    and (hi is None or v <= hi))
+
+
+_BOOL = ("true or false", lambda v: isinstance(v, bool))
+_AUTO = lambda v: isinstance(v, str) and (v == "auto" or (v.startswith("auto_") and _is_num(_float(v[5:]))))  # noqa: E731
+VALUE_KINDS: dict[str, tuple[str, Any]] = {
+    **{k: _int(1) for k in ("n_timesteps", "n_envs", "n_steps", "batch_size", "n_epochs", "buffer_size",
+                            "target_update_interval", "bc_epochs", "bc_batch_size")},
+    **{k: _int(0) for k in ("learning_starts", "bc_critic_warmup_steps", "bc_interleave_batches")},
+    "gradient_steps": ("an integer >= 1, or -1", lambda v: _is_int(v) and (v >= 1 or v == -1)),
+    "sde_sample_freq": _int(-1),
+    "train_freq": ("an integer >= 1, or [N, step|episode]", lambda v: (_is_int(v) and v >= 1) or (
+        isinstance(v, (list, tuple)) and len(v) == 2 and _is_int(v[0]) and v[0] >= 1 and v[1] in ("step", "episode"))),
+    **{k: _num(0, lo_open=True) for k in ("learning_rate", "clip_range", "max_grad_norm", "bc_learning_rate")},
+    **{k: _num(0, lo_open=True, none=True) for k in ("clip_range_vf", "target_kl")},
+    **{k: _num(0, hi=1) for k in ("gamma", "gae_lambda", "tau")},
+    **{k: _num(0) for k in ("vf_coef", "bc_interleave_weight")},
+    "ent_coef": ("a number >= 0, or auto / auto_<initial value> (SAC)", lambda v: (_is_num(v) and v >= 0) or _AUTO(v)),
+    "target_entropy": ("a number, or auto", lambda v: _is_num(v) or v == "auto"),
+    **{k: _BOOL for k in ("normalize", "normalize_advantage", "use_sde", "optimize_memory_usage", "use_sde_at_warmup",
+                          "bc_freeze_obs_normalization")},
+    "policy": ("a policy name such as MlpPolicy", lambda v: isinstance(v, str) and bool(v.strip())),
+    "vec_env": ("dummy or subproc", lambda v: v in ("dummy", "subproc")),
+    "bc_episodes": (" or ".join(BC_EPISODES), lambda v: v in BC_EPISODES),
+    "env_kwargs": ("a mapping, or null", lambda v: v is None or isinstance(v, dict)),
+    "policy_kwargs": ("a mapping or a \"dict(...)\" string, or null", lambda v: v is None or isinstance(v, (dict, str))),
+    "action_noise": ("null (action noise objects are not configurable here)", lambda v: v is None),
+}
+"""What each hyperparameter's value may be (words, test): checked before anything is built."""
+
+
+def _float(text: str):
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def check_values(cfg: dict, where: str, overrides: dict | None = None) -> dict:
+    """Refuse a value of the wrong kind (``n_steps=abc``) with a ConfigError naming the key;
+    integral floats of integer keys (YAML's ``1e6``) become ints. Returns ``cfg``."""
+    for k, v in cfg.items():
+        want, ok = VALUE_KINDS.get(k, (None, None))
+        if ok is None:
+            continue
+        if not ok(v):
+            source = "--hyperparams" if overrides and k in overrides else where
+            raise ConfigError(f"{source} {k}: expected {want}, got {v!r}")
+        if want.startswith("an integer") and isinstance(v, float):
+            cfg[k] = int(v)
+    return cfg
+
+
 def hyperparams_path(algo: str) -> Path:
     if algo not in ALGOS:
         raise ConfigError(f"algo: expected one of {list(ALGOS)}, got {algo!r}")
@@ -44,9 +118,12 @@ def parse_override(item: str) -> tuple[str, Any]:
         raise ConfigError(f"--hyperparams {item!r}: expected key=value")
     key, raw = item.split("=", 1)
     try:
-        return key.strip(), yaml.safe_load(raw)
+        value = yaml.safe_load(raw)
     except yaml.YAMLError as e:
         raise ConfigError(f"--hyperparams {key}: cannot parse {raw!r} ({e})") from None
+    if isinstance(value, str) and _float(value) is not None:  # YAML 1.1 reads 1e-3 as a string
+        value = _float(value)
+    return key.strip(), value
 
 
 def parse_pairs(items: list[str], flag: str, form: str, example: str, allowed, unknown) -> dict[str, str]:
@@ -101,7 +178,7 @@ def resolve(algo: str, env_id: str, overrides: dict[str, Any] | None = None, pat
     for k in ("n_timesteps", "policy"):
         if k not in cfg:
             raise ConfigError(f"{algo} {env_id}: {k} missing")
-    return cfg
+    return check_values(cfg, f"{Path(path).name} {env_id}:", overrides)
 
 
 def policy_kwargs(value: Any) -> dict:

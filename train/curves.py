@@ -18,7 +18,6 @@ seed, so their periodic evaluation is one episode repeated and its success rate 
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -26,6 +25,9 @@ from pathlib import Path
 import yaml
 
 from baselines.perturb import START_KICK
+from eva_gym import cli
+
+PROG = "python -m train.curves"
 
 VARIANTS = {"sac": ("sac", False), "ppo": ("ppo", False), "sac_demos": ("sac", True), "ppo_bc": ("ppo", True)}
 ENVS = ("EvaReach-v0", "EvaHandrail-v0", "EvaMultiHandrail-v0")
@@ -62,7 +64,8 @@ def run_cell(env_id: str, variant: str, seed: int, steps: int, runs: Path, demos
     if is_finished_run(out, algo, env_id, steps, demos):
         print(f"reusing {out}")
     else:
-        train(RunSpec(algo, env_id, steps, seed, out, demos, eval_freq=max(steps // 20, 1), eval_episodes=10))
+        train(RunSpec(algo, env_id, steps, seed, out, demos, eval_freq=max(steps // 20, 1), eval_episodes=10,
+                      overwrite=True))  # not a finished run of this spec: retrained
     cfg = yaml.safe_load(cfg_path.read_text())
     rows = json.loads((out / "evaluations.json").read_text())
     kicked_success = None
@@ -129,30 +132,35 @@ def write_table(cells: list[dict], skipped: list[str], out: Path, commands: list
     (out / "table.json").write_text(json.dumps({"cells": cells, "skipped": skipped, "commands": commands}, indent=1))
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m train.curves", description=__doc__.splitlines()[0])
+def parse_args(argv=None):
+    p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--budget", choices=("small", "full"), default="small")
-    p.add_argument("--timesteps", type=int, default=None,
+    p.add_argument("--timesteps", type=cli.integer(1), default=None,
                    help="env steps per run instead of the budget's (a cell of its own in the table)")
     p.add_argument("--envs", nargs="*", default=list(ENVS), choices=ENVS)
     p.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS))
-    p.add_argument("--seeds", nargs="*", type=int, default=[0, 1, 2])
+    p.add_argument("--seeds", nargs="*", type=cli.integer(0), default=[0, 1, 2])
     p.add_argument("--demos", nargs="*", default=[], metavar="ENV_ID=DATASET")
-    p.add_argument("--kicked", type=int, default=0, metavar="N",
+    p.add_argument("--kicked", type=cli.integer(0), default=0, metavar="N",
                    help="also evaluate each final model on N kicked-start episodes (a table column)")
     p.add_argument("--runs", type=Path, default=Path("runs/curves"))
-    p.add_argument("--out", type=Path, default=Path("results/rl"))
+    p.add_argument("--out", type=Path, default=Path("results/rl"), help="table and figures (merged with an earlier table there)")
     args = p.parse_args(argv)
-    if args.timesteps is not None and args.timesteps < 1:
-        p.error(f"--timesteps: expected an integer >= 1, got {args.timesteps}")
-    if args.kicked < 0:
-        p.error(f"--kicked: expected an integer >= 0, got {args.kicked}")
-    from train.config import parse_demos
+    from train.config import ConfigError, parse_demos
 
     try:
-        demos = parse_demos(args.demos, ENVS)
-    except ValueError as e:
+        args.demos = parse_demos(args.demos, ENVS)
+    except ConfigError as e:
         p.error(str(e))
+    cli.refuse_file(args.runs, "--runs")
+    cli.refuse_file(args.out, "--out")
+    return args
+
+
+@cli.command(PROG)
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    demos = args.demos
     args.out.mkdir(parents=True, exist_ok=True)
     cells, skipped = [], []
     for env_id in args.envs:

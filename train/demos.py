@@ -10,6 +10,8 @@ import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 
+from train.config import BC_EPISODES, ConfigError  # noqa: F401  (BC_EPISODES: re-exported)
+
 
 @dataclass
 class Transitions:
@@ -24,10 +26,6 @@ class Transitions:
         return len(self.actions)
 
 
-BC_EPISODES = ("all", "successful")
-"""``bc_episodes``: clone every recorded episode, or only those that end in the env's success."""
-
-
 def load_transitions(dataset_id: str, episodes: str = "all") -> Transitions:
     """The transitions of a local Minari dataset (``MINARI_DATASETS_PATH`` says where they live).
 
@@ -37,12 +35,12 @@ def load_transitions(dataset_id: str, episodes: str = "all") -> Transitions:
     import minari
 
     if episodes not in BC_EPISODES:
-        raise ValueError(f"bc_episodes: expected one of {list(BC_EPISODES)}, got {episodes!r}")
+        raise ConfigError(f"bc_episodes: expected one of {list(BC_EPISODES)}, got {episodes!r}")
     try:
         ds = minari.load_dataset(dataset_id)
     except (FileNotFoundError, ValueError) as e:
-        raise FileNotFoundError(f"--demos {dataset_id!r}: no such local Minari dataset ({e}); "
-                                f"local ones: {sorted(minari.list_local_datasets())}") from None
+        raise ConfigError(f"--demos {dataset_id!r}: no such local Minari dataset ({e}); "
+                          f"local ones: {sorted(minari.list_local_datasets())}") from None
     parts = {k: [] for k in ("obs", "actions", "rewards", "next_obs", "dones")}
     for ep in ds.iterate_episodes():
         if episodes == "successful" and not bool(np.asarray(ep.infos["is_success"])[-1]):

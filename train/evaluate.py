@@ -9,35 +9,40 @@ episodes there are one episode repeated.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
+from eva_gym import cli
+
+PROG = "python -m train.evaluate"
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m train.evaluate", description=__doc__.splitlines()[0])
+def parse_args(argv=None):
+    p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("run_dir", type=Path)
-    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--episodes", type=cli.integer(1), default=20)
     p.add_argument("--video", action="store_true", help="also write RUN_DIR/rollout.mp4 (gif without ffmpeg)")
-    p.add_argument("--start-kick", nargs="*", type=float, default=None, metavar="V W",
+    p.add_argument("--start-kick", nargs="*", type=cli.number(0), default=None, metavar="V W",
                    help="random start twist within +/- V m/s, +/- W rad/s (default 0.01 0.01); writes evaluation_kicked.json")
     args = p.parse_args(argv)
+    if args.start_kick is not None and len(args.start_kick) not in (0, 2):
+        p.error(f"--start-kick: expected nothing or two finite numbers >= 0 (V m/s, W rad/s), got {args.start_kick}")
+    if not (args.run_dir / "config.yml").is_file():
+        p.error(f"run_dir {args.run_dir}: no config.yml there (expected the folder of a finished `python -m train` run)")
+    return args
+
+
+@cli.command(PROG)
+def main(argv=None) -> int:
+    args = parse_args(argv)
     from baselines.perturb import START_KICK
 
     kick = None
     if args.start_kick is not None:
-        if len(args.start_kick) not in (0, 2) or any(not np.isfinite(x) or x < 0 for x in args.start_kick):
-            p.error(f"--start-kick: expected nothing or two finite numbers >= 0 (V m/s, W rad/s), got {args.start_kick}")
         kick = tuple(args.start_kick) if args.start_kick else START_KICK
     from train.run import evaluate_run, evaluation_file
 
-    try:
-        s = evaluate_run(args.run_dir, args.episodes, args.video, start_kick=kick)
-    except FileNotFoundError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    s = evaluate_run(args.run_dir, args.episodes, args.video, start_kick=kick)
     print(f"{s['algo']} on {s['env_id']}{f' (start kick {kick[0]} m/s, {kick[1]} rad/s)' if kick else ''}: {s['episodes']} episodes, success {s['success_rate']:.0%}, "
           f"return {s['return_mean']:.2f} +/- {s['return_std']:.2f}, final position error "
           f"{s['final_position_error_m']:.3f} m, yaw error {s['final_yaw_error_rad']:.3f} rad, "

@@ -21,6 +21,7 @@ import numpy as np
 import yaml
 
 import eva_gym  # noqa: F401
+from eva_gym.cli import atomic_dir
 from train.config import ALGO_KEYS, ALGOS, ConfigError, policy_kwargs, resolve
 from train.evaluation import EVAL_SEED_BASE, run_episodes, sb3_policy, summarize
 
@@ -38,6 +39,8 @@ class RunSpec:
     eval_episodes: int = 10
     progress_bar: bool = True
     verbose: int = 0
+    overwrite: bool = False
+    """Replace an existing run folder (else train refuses it)."""
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, monitor_dir: Path | None, vec_env: str):
@@ -68,18 +71,25 @@ def _versions() -> dict:
             "stable_baselines3": str(stable_baselines3.__version__), "eva_gym": str(eva_gym.__version__)}
 
 
+def run_folder(spec: RunSpec) -> Path:
+    """Where ``spec``'s run goes: ``spec.out``, else ``runs/{algo}_{env}_s{seed}``."""
+    return Path(spec.out or f"runs/{spec.algo}_{spec.env_id}_s{spec.seed}")
+
+
 def train(spec: RunSpec) -> Path:
-    """Train, evaluate along the way, save the run folder; returns its path."""
+    """Train, evaluate along the way, save the run folder; returns its path.
+
+    Everything is checked before anything is built (a ConfigError names the setting). The run is
+    written into a temporary folder next to the run folder and renamed onto it when complete: a
+    failed or interrupted run leaves nothing, and an existing run folder is replaced only with
+    ``spec.overwrite`` (else FileExistsError, before training)."""
     import torch
-    from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.vec_env import VecNormalize
 
     if spec.algo not in ALGOS:
-        raise ValueError(f"algo: expected one of {list(ALGOS)}, got {spec.algo!r}")
+        raise ConfigError(f"algo: expected one of {list(ALGOS)}, got {spec.algo!r}")
     if spec.env_id not in gym.registry:
         ids = sorted(k for k in gym.registry if k.startswith("Eva"))
-        raise ValueError(f"env: unknown id {spec.env_id!r}; eva_gym ids: {', '.join(ids)}")
+        raise ConfigError(f"env: unknown id {spec.env_id!r}; eva_gym ids: {', '.join(ids)}")
     cfg = resolve(spec.algo, spec.env_id, spec.overrides, demos=bool(spec.demos))
     bc_keys = sorted(k for k in cfg if k.startswith("bc_"))
     if bc_keys and not spec.demos:
@@ -89,10 +99,8 @@ def train(spec: RunSpec) -> Path:
         raise ConfigError(f"{', '.join(ppo_only)}: PPO only (SAC keeps its demonstrations in the replay buffer)")
     timesteps = int(spec.timesteps if spec.timesteps is not None else cfg["n_timesteps"])
     if timesteps < 1:
-        raise ValueError(f"timesteps: expected >= 1, got {timesteps}")
-    out = Path(spec.out or f"runs/{spec.algo}_{spec.env_id}_s{spec.seed}")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "monitor").mkdir(exist_ok=True)
+        raise ConfigError(f"timesteps: expected >= 1, got {timesteps}")
+    pk = policy_kwargs(cfg.get("policy_kwargs"))
     torch.set_num_threads(1)  # determinism and no oversubscription on 2 cores
 
     demos = None
@@ -101,85 +109,96 @@ def train(spec: RunSpec) -> Path:
 
         demos = load_transitions(spec.demos, str(cfg.get("bc_episodes", "all")))  # fail early, before building anything
 
+    final = run_folder(spec)
+    with atomic_dir(final, spec.overwrite) as out:
+        _train_into(out, final.name, spec, cfg, pk, timesteps, demos)
+    return final
+
+
+def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timesteps: int, demos) -> None:
+    """The run of :func:`train`, written into the folder ``out`` (to be renamed ``name``)."""
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    (out / "monitor").mkdir()
     env_kwargs = dict(cfg.get("env_kwargs") or {})
     n_envs = int(cfg.get("n_envs", 1))
     venv = make_vec_env(spec.env_id, n_envs, spec.seed, env_kwargs, out / "monitor", cfg.get("vec_env", "dummy"))
-    vecnorm = None
-    if cfg.get("normalize"):
-        venv = vecnorm = VecNormalize(venv, norm_obs=True, norm_reward=(spec.algo == "ppo"), gamma=cfg.get("gamma", 0.99))
+    try:
+        vecnorm = None
+        if cfg.get("normalize"):
+            venv = vecnorm = VecNormalize(venv, norm_obs=True, norm_reward=(spec.algo == "ppo"),
+                                          gamma=cfg.get("gamma", 0.99))
 
-    algo_kwargs = {k: v for k, v in cfg.items() if k in ALGO_KEYS[spec.algo]}
-    pk = policy_kwargs(cfg.get("policy_kwargs"))
-    Algo = {"ppo": PPO, "sac": SAC}[spec.algo]
-    if spec.algo == "sac" and demos is not None:
-        from train.demos import DemoReplayBuffer
+        algo_kwargs = {k: v for k, v in cfg.items() if k in ALGO_KEYS[spec.algo]}
+        Algo = {"ppo": PPO, "sac": SAC}[spec.algo]
+        if spec.algo == "sac" and demos is not None:
+            from train.demos import DemoReplayBuffer
 
-        algo_kwargs["replay_buffer_class"] = DemoReplayBuffer
-        algo_kwargs["replay_buffer_kwargs"] = {"demos": demos}
-    model = Algo(cfg["policy"], venv, seed=spec.seed, policy_kwargs=pk, tensorboard_log=str(out / "tb"),
-                 verbose=spec.verbose, device="cpu", **algo_kwargs)
+            algo_kwargs["replay_buffer_class"] = DemoReplayBuffer
+            algo_kwargs["replay_buffer_kwargs"] = {"demos": demos}
+        model = Algo(cfg["policy"], venv, seed=spec.seed, policy_kwargs=pk, tensorboard_log=str(out / "tb"),
+                     verbose=spec.verbose, device="cpu", **algo_kwargs)
 
-    bc_losses = None
-    if demos is not None:
-        from train.demos import behaviour_clone
+        if demos is not None:
+            from train.demos import behaviour_clone
 
-        bc_losses = behaviour_clone(model, demos, epochs=int(cfg.get("bc_epochs", 20)),
-                                    batch_size=int(cfg.get("bc_batch_size", 256)),
-                                    lr=float(cfg.get("bc_learning_rate", 1e-3)), vecnormalize=vecnorm, seed=spec.seed)
-        (out / "bc_losses.json").write_text(json.dumps(bc_losses))
-        if vecnorm is not None and cfg.get("bc_freeze_obs_normalization", False):
-            from train.demos import FrozenRunningMeanStd
+            bc_losses = behaviour_clone(model, demos, epochs=int(cfg.get("bc_epochs", 20)),
+                                        batch_size=int(cfg.get("bc_batch_size", 256)),
+                                        lr=float(cfg.get("bc_learning_rate", 1e-3)), vecnormalize=vecnorm, seed=spec.seed)
+            (out / "bc_losses.json").write_text(json.dumps(bc_losses))
+            if vecnorm is not None and cfg.get("bc_freeze_obs_normalization", False):
+                from train.demos import FrozenRunningMeanStd
 
-            vecnorm.obs_rms = FrozenRunningMeanStd.of(vecnorm.obs_rms)
-    finetune = []
-    if demos is not None and (cfg.get("bc_critic_warmup_steps") or cfg.get("bc_interleave_batches")):
-        from train.demos import make_finetune_callbacks
+                vecnorm.obs_rms = FrozenRunningMeanStd.of(vecnorm.obs_rms)
+        finetune = []
+        if demos is not None and (cfg.get("bc_critic_warmup_steps") or cfg.get("bc_interleave_batches")):
+            from train.demos import make_finetune_callbacks
 
-        finetune = make_finetune_callbacks(model, demos, vecnorm, int(cfg.get("bc_critic_warmup_steps", 0)),
-                                           int(cfg.get("bc_interleave_batches", 0)),
-                                           float(cfg.get("bc_interleave_weight", 1.0)),
-                                           int(cfg.get("bc_batch_size", 256)), spec.seed)
+            finetune = make_finetune_callbacks(model, demos, vecnorm, int(cfg.get("bc_critic_warmup_steps", 0)),
+                                               int(cfg.get("bc_interleave_batches", 0)),
+                                               float(cfg.get("bc_interleave_weight", 1.0)),
+                                               int(cfg.get("bc_batch_size", 256)), spec.seed)
 
-    eval_freq = int(spec.eval_freq or max(timesteps // 10, 1))
-    seeds = [EVAL_SEED_BASE + spec.seed * 1000 + i for i in range(spec.eval_episodes)]
-    rows: list[dict] = []
+        eval_freq = int(spec.eval_freq or max(timesteps // 10, 1))
+        seeds = [EVAL_SEED_BASE + spec.seed * 1000 + i for i in range(spec.eval_episodes)]
+        rows: list[dict] = []
 
-    def evaluate(steps: int) -> None:
-        t0 = time.perf_counter()
-        summary = summarize(run_episodes(sb3_policy(model, vecnorm), spec.env_id, seeds, env_kwargs))
-        rows.append({"timesteps": steps, "success_rate": summary["success_rate"], "return_mean": summary["return_mean"],
-                     "final_position_error_m": summary["final_position_error_m"],
-                     "wall_time_s": time.perf_counter() - t_start, "eval_time_s": time.perf_counter() - t0})
-        _write_curve(out, rows)
+        def evaluate(steps: int) -> None:
+            t0 = time.perf_counter()
+            summary = summarize(run_episodes(sb3_policy(model, vecnorm), spec.env_id, seeds, env_kwargs))
+            rows.append({"timesteps": steps, "success_rate": summary["success_rate"], "return_mean": summary["return_mean"],
+                         "final_position_error_m": summary["final_position_error_m"],
+                         "wall_time_s": time.perf_counter() - t_start, "eval_time_s": time.perf_counter() - t0})
+            _write_curve(out, rows, name)
 
-    class PeriodicEval(BaseCallback):
-        def _on_step(self) -> bool:
-            if self.num_timesteps // eval_freq > (self.num_timesteps - self.training_env.num_envs) // eval_freq:
-                evaluate(self.num_timesteps)
-            return True
+        class PeriodicEval(BaseCallback):
+            def _on_step(self) -> bool:
+                if self.num_timesteps // eval_freq > (self.num_timesteps - self.training_env.num_envs) // eval_freq:
+                    evaluate(self.num_timesteps)
+                return True
 
-    t_start = time.perf_counter()
-    evaluate(0)
-    model.learn(total_timesteps=timesteps, callback=[PeriodicEval(), *finetune], progress_bar=spec.progress_bar)
-    if not rows or rows[-1]["timesteps"] != model.num_timesteps:
-        evaluate(model.num_timesteps)
-    wall = time.perf_counter() - t_start
+        t_start = time.perf_counter()
+        evaluate(0)
+        model.learn(total_timesteps=timesteps, callback=[PeriodicEval(), *finetune], progress_bar=spec.progress_bar)
+        if not rows or rows[-1]["timesteps"] != model.num_timesteps:
+            evaluate(model.num_timesteps)
+        wall = time.perf_counter() - t_start
 
-    model.save(out / "model.zip")
-    if vecnorm is not None:
-        vecnorm.save(str(out / "vecnormalize.pkl"))
-    resolved = {"algo": spec.algo, "env_id": spec.env_id, "seed": spec.seed, "timesteps": timesteps,
-                "demos": spec.demos, "hyperparams": cfg, "env_kwargs": env_kwargs, "eval_freq": eval_freq,
-                "eval_seeds": seeds, "wall_time_s": wall, "steps_per_s": model.num_timesteps / wall,
-                "versions": _versions()}
-    tmp = out / "config.yml.tmp"
-    tmp.write_text(yaml.safe_dump(resolved, sort_keys=False))
-    tmp.replace(out / "config.yml")
-    venv.close()
-    return out
+        model.save(out / "model.zip")
+        if vecnorm is not None:
+            vecnorm.save(str(out / "vecnormalize.pkl"))
+        resolved = {"algo": spec.algo, "env_id": spec.env_id, "seed": spec.seed, "timesteps": timesteps,
+                    "demos": spec.demos, "hyperparams": cfg, "env_kwargs": env_kwargs, "eval_freq": eval_freq,
+                    "eval_seeds": seeds, "wall_time_s": wall, "steps_per_s": model.num_timesteps / wall,
+                    "versions": _versions()}
+        (out / "config.yml").write_text(yaml.safe_dump(resolved, sort_keys=False))
+    finally:
+        venv.close()
 
 
-def _write_curve(out: Path, rows: list[dict]) -> None:
+def _write_curve(out: Path, rows: list[dict], title: str) -> None:
     with open(out / "evaluations.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
@@ -196,7 +215,7 @@ def _write_curve(out: Path, rows: list[dict]) -> None:
     ax[0].set(xlabel="env steps", ylabel="success rate", ylim=(-0.05, 1.05))
     ax[1].plot(steps, [r["return_mean"] for r in rows], "o-")
     ax[1].set(xlabel="env steps", ylabel="mean return")
-    fig.suptitle(out.name)
+    fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(out / "eval_curve.png", dpi=90)
     plt.close(fig)
