@@ -37,7 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eva_gym.reach import box_intervals, rail_axes
 from eva_gym.robot import matrix_to_rpy, rpy_to_matrix
+from eva_gym.scene import torso_floor_z
 from eva_gym.scenario import HANDS
 
 
@@ -87,6 +89,19 @@ class ExpertParams:
     ``unload_s`` (1 -> 0) and its integrator multiplied by k each step, so that the other hand
     carries the load when it lets go (the released load otherwise kicks the torso, whose yaw
     one held hand cannot take back). 0: off, s."""
+    reach_margin_m: float = -1.0
+    """Reach fallback (off by default; 0.01 turns it on): a grasp still not made ``reach_after_s`` after its planned start while its
+    planned point lies outside the hand's Eq. 13 box (shrunk by this margin) of the torso as it
+    is (the torso lags the plan, e.g. in single support) goes to the point of the planned rail
+    nearest to the planned point inside that box, and closes there (a grasp-point error instead of
+    a hand waiting at the box's edge while the plan runs on without it); the stance that follows
+    holds where the hand latched. Negative: off, m. Measured: on multi_rail seed 0 it ends 7.5 cm
+    off (1.8 cm without: waiting for the torso is right where the hands change rails); on 13 test
+    tasks of the family it reached 5 goals where 2-3 were reached without it (a generator
+    revision apart: not a controlled comparison)."""
+    reach_after_s: float = 0.3
+    """How late a grasp may be before the reach fallback takes over, s (a torso a little behind
+    catches up within a few tenths of a second; the built-in crawls' grasps keep their points)."""
 
 
 def _min_jerk(s):
@@ -135,6 +150,8 @@ class PlanExpert:
         self._o = S["r"] - np.einsum("nij,j->ni", self._R, self.c_B)
         surf = self.env.scenario.surface
         z_min = np.asarray(surf.height_at(self._o[:, 0], self._o[:, 1]), float) + rb.safety_distance_m + self.p.height_margin_m
+        # and clear of the rails under the torso's path (the planner's rail_clearance bound)
+        z_min = np.maximum(z_min, torso_floor_z(self.env.scenario, rb))
         self._o[:, 2] = np.maximum(self._o[:, 2], z_min)
 
     # ------------------------------------------------------------------ state
@@ -212,6 +229,25 @@ class PlanExpert:
                 nxt = row
         return cur, nxt
 
+    def _reachable(self, i: int, row: dict, o: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """The grasp point of ``row`` (a schedule row of hand i), or where its rail meets the
+        hand's box of the torso at (o, R) nearest to it (:attr:`ExpertParams.reach_margin_m`)."""
+        p_goal = np.asarray(row["point_W"], float)
+        m = self.p.reach_margin_m
+        gid = int(row["graspable_id"])
+        if m < 0 or gid < 0:
+            return p_goal
+        eps = self.eps - m
+        if np.all(np.abs(R.T @ (p_goal - o) - self.p_bar[i]) <= eps):
+            return p_goal
+        A, B = rail_axes(self.env.scenario)
+        lo, hi = box_intervals(A[gid:gid + 1], B[gid:gid + 1], o, R, self.p_bar[i], eps)
+        if lo[0] > hi[0]:
+            return p_goal  # the rail is out of reach altogether: keep the plan's point
+        a, ab = A[gid], B[gid] - A[gid]
+        t = float(np.clip((p_goal - a) @ ab / (ab @ ab), lo[0], hi[0]))
+        return a + t * ab
+
     def _scale_stance(self, i: int, target: np.ndarray, h_B: np.ndarray, k: float) -> None:
         """Scale held hand i's stance correction (target minus where the hand is) and its integrator by k."""
         target[i] = h_B[i] + k * (target[i] - h_B[i])
@@ -284,7 +320,8 @@ class PlanExpert:
                 row = cur if cur is not None else nxt
                 j = int(np.clip(round((ta + p.swing_lead_s) / self.dt), 0, len(self._t) - 1))
                 if cur is not None:  # due to hold: go to (and close on) the planned point
-                    p_goal = np.asarray(cur["point_W"], float)
+                    late = ta >= cur["t_start_s"] + p.reach_after_s
+                    p_goal = self._reachable(i, cur, o, R) if late else np.asarray(cur["point_W"], float)
                     p_ref = p_goal if ta >= cur["t_start_s"] else self._S[f"p_{hand}"][j]
                 else:
                     p_ref = self._S[f"p_{hand}"][j]

@@ -15,7 +15,10 @@ IDS = {
     "EvaHandrail-v0": {"scenario": "along_rail", "task": "pose"},
     "EvaMultiHandrail-v0": {"scenario": "multi_rail", "task": "pose"},
     "EvaReach-v0": {"task": "reach"},
+    "EvaCrawl-v0": {"level": 0},
 }
+ENTRY_POINTS = {"EvaCrawl-v0": "eva_gym.crawl:EvaCrawlEnv"}
+"""Ids whose entry point is not :data:`ENTRY_POINT` (the task family, :mod:`eva_gym.crawl`)."""
 
 
 def register_all() -> None:
@@ -23,7 +26,7 @@ def register_all() -> None:
     for env_id, kwargs in IDS.items():
         if env_id in gym.registry:
             continue
-        gym.register(id=env_id, entry_point=ENTRY_POINT, kwargs=dict(kwargs))
+        gym.register(id=env_id, entry_point=ENTRY_POINTS.get(env_id, ENTRY_POINT), kwargs=dict(kwargs))
 
 
 register_all()

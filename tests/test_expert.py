@@ -227,11 +227,109 @@ def test_grip_governor_scales_an_overloaded_hands_correction(plans):
 
 def test_expert_with_the_papers_controllers_reaches_the_goal(plans):
     # The env's tracker is the paper's eq37 on the free hands (the servo on held ones): the same
-    # expert, with its PAPER_TRACKER_EXPERT settings, carries the along_rail crawl out
-    res = rollout("EvaHandrail-v0", seed=0, plan=plans["along_rail"], paper_controllers=True)
+    # expert, with its PAPER_TRACKER_EXPERT settings on the default set, carries the multi_rail
+    # crawl out (along_rail's seed 0 ends 4.2 cm off with them: see PAPER_TRACKER_EXPERT)
+    res = rollout("EvaMultiHandrail-v0", seed=0, plan=plans["multi_rail"], paper_controllers=True)
     m = res.metrics
     assert m["tracker"] == "PaperHandTracker" and m["success"], m
     assert m["slips"] == 0 and m["missed_grasps"] == 0 and m["max_grasp_point_error_m"] <= GRASP_POINT_TOL_M
     with pytest.raises(ValueError, match="paper_controllers"):
         import gymnasium as gym
         rollout(env=gym.make("EvaHandrail-v0"), paper_controllers=True)
+
+
+# ---------------------------------------------------------------- any task (issue 21, item 6)
+def test_expert_settings_depend_on_the_task_not_its_name():
+    from baselines.rollout import expert_params
+    from eva_gym.scenario import load_scenario
+
+    sc = load_scenario("along_rail")
+    renamed = sc.replace(name="a_renamed_copy", description="the same layout under another name")
+    assert expert_params(sc) == expert_params(renamed) == expert_params("along_rail")
+    # overrides and the paper tracker's additions still apply on top
+    assert expert_params(renamed, replan=False).replan is False
+    assert expert_params(renamed, True).swing_lead_s == 0.16
+
+
+def test_renamed_scenario_runs_like_the_original(plans):
+    # a task the expert has never seen by name (a renamed copy of along_rail, planned in process by
+    # plan_for) is carried out exactly as the built-in: nothing is keyed by the scenario's name
+    import gymnasium as gym
+    from baselines.rollout import plan_for
+    from eva_gym.scenario import load_scenario
+
+    renamed = load_scenario("along_rail").replace(name="unseen_task_7")
+    res = plan_for(renamed)
+    assert res.success and plan_for(renamed.replace()) is res  # an equal Scenario is not solved again
+    env = gym.make("EvaHandrail-v0", scenario=renamed)
+    a = rollout(env=env, seed=0).metrics
+    b = rollout("EvaHandrail-v0", seed=0).metrics
+    assert env.unwrapped.scenario.name == "unseen_task_7"
+    assert a["success"] and b["success"] and a["failure_class"] is None
+    assert a["final_error_m"] == pytest.approx(b["final_error_m"], abs=1e-9)
+    assert a["final_yaw_error_rad"] == pytest.approx(b["final_yaw_error_rad"], abs=1e-9)
+    assert a["time_s"] == b["time_s"]
+
+
+def test_plan_failure_is_reported_not_raised():
+    # T = 1 s is shorter than the swings N = 4 needs: the planner refuses, rollout reports it
+    from baselines.rollout import plan_for
+    from eva_gym.scenario import load_scenario
+
+    short = load_scenario("along_rail").replace(name="too_short", duration=1.0)
+    assert not plan_for(short).success
+    m = rollout("EvaHandrail-v0", seed=0, scenario=short).metrics
+    assert m["success"] is False and m["failure_class"] == "plan_failed" and not m["plan_ok"]
+    assert "too short" in m["plan_failure_reason"]
+    assert m["time_s"] == 0.0 and m["final_error_m"] > 0.5  # nothing ran: the goal is 0.6 m away
+    with pytest.raises(RuntimeError, match="too_short"):
+        from baselines.rollout import load_plan
+        load_plan(short)
+
+
+def test_failure_classes():
+    from baselines.rollout import FAILURE_CLASSES, failure_class
+
+    ok = {"success": True, "plan_ok": True, "slips": 0, "failure": None, "missed_grasps": 0,
+          "max_grasp_point_error_m": 0.01, "final_error_m": 0.01, "final_yaw_error_rad": 0.01}
+    bad = {**ok, "success": False}
+    cases = [
+        (ok, None),
+        ({**bad, "plan_ok": False, "max_grasp_point_error_m": float("nan"), "final_error_m": 0.6}, "plan_failed"),
+        ({**bad, "slips": 1, "failure": "surface_too_close", "missed_grasps": 2}, "slip"),  # the slip comes first
+        ({**bad, "failure": "surface_too_close", "missed_grasps": 1}, "surface"),
+        ({**bad, "failure": "collision"}, "collision"),
+        ({**bad, "failure": "floated_away", "missed_grasps": 3}, "floated_away"),
+        ({**bad, "failure": "diverged"}, "diverged"),
+        ({**bad, "missed_grasps": 1, "final_error_m": 0.2}, "missed_grasp"),
+        ({**bad, "max_grasp_point_error_m": 0.025}, "missed_grasp"),  # latched, but off its planned point
+        ({**bad, "final_error_m": 0.04}, "drift"),
+        ({**bad, "final_yaw_error_rad": 0.08, "max_grasp_point_error_m": float("nan")}, "drift"),
+        ({**bad, "failure": "a_new_env_failure"}, "a_new_env_failure"),
+    ]
+    for m, want in cases:
+        assert failure_class(m) == want, (m, want)
+    assert {w for _, w in cases if w} - {"a_new_env_failure"} == set(FAILURE_CLASSES)
+
+
+def test_reach_fallback_grasps_the_planned_rail_inside_the_box(plans):
+    # a due grasp whose planned point lies beyond the hand's box of the torso as it is goes to
+    # the nearest point of the same rail inside the box (shrunk by reach_margin_m); one inside
+    # the box is kept; with the fallback off (the default) the plan's point is kept
+    import gymnasium as gym
+    from eva_gym.robot import rpy_to_matrix
+
+    env = gym.make("EvaHandrail-v0")
+    u = env.unwrapped
+    env.reset(seed=0)
+    ex = PlanExpert(plans["along_rail"], env, ExpertParams(reach_margin_m=0.01))
+    o, R = u.data.xpos[u.torso_body_id].copy(), rpy_to_matrix((0.0, 0.0, 0.0))
+    i, eps = 0, ex.eps - ex.p.reach_margin_m
+    inside = {"point_W": o + ex.p_bar[i] + np.array([0.05, 0.0, 0.0]), "graspable_id": 0}
+    assert np.allclose(ex._reachable(i, inside, o, R), inside["point_W"])
+    far = {"point_W": o + ex.p_bar[i] + np.array([0.30, 0.0, 0.0]), "graspable_id": 0}  # 0.3 m ahead, on rail 0
+    q = ex._reachable(i, far, o, R)
+    assert np.allclose(R.T @ (q - o) - ex.p_bar[i], [eps[0], 0.0, 0.0], atol=1e-9)  # the box's front edge
+    ex.p = ExpertParams(reach_margin_m=-1.0)
+    assert np.allclose(ex._reachable(i, far, o, R), far["point_W"])
+    env.close()

@@ -1,0 +1,100 @@
+"""Plan every task of the ``ood`` suite (eva_gym/suites/ood/*.yaml) and print a markdown table.
+
+    python -m benchmarks.ood_planner [STEM_OR_PATH ...] > results/family/ood_planner.md
+
+One ``baselines.planner.solve.plan_scenario`` per task, one after the other, with the default
+:class:`~baselines.planner.parameters.PlannerParameters`. Per task: success, the IPOPT solve
+time summed over the solved candidates (wall, s), the whole ``plan_scenario`` time (candidate
+search, NLP build and dense check included), the IPOPT iterations summed over the candidates,
+the candidates solved, and the reason of a failure. Progress goes to stderr.
+
+Not part of ``python -m benchmarks`` (it defines no ``run``): a full pass takes minutes.
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+from importlib import resources
+from pathlib import Path
+
+from baselines.planner.solve import plan_scenario
+from eva_gym.scenario import load_scenario
+
+COMMAND = "python -m benchmarks.ood_planner > results/family/ood_planner.md"
+
+
+def ood_files() -> list[Path]:
+    return sorted(Path(str(resources.files("eva_gym.suites") / "ood")).glob("*.yaml"))
+
+
+def _select(args: list[str]) -> list[Path]:
+    files = ood_files()
+    if not args:
+        return files
+    by_stem = {f.stem: f for f in files}
+    out = []
+    for a in args:
+        p = Path(a)
+        if p.suffix in (".yaml", ".yml") and p.exists():
+            out.append(p)
+        elif a in by_stem:
+            out.append(by_stem[a])
+        else:
+            raise SystemExit(f"ood_planner: {a!r} is neither an ood task stem nor a YAML file")
+    return out
+
+
+def plan_all(files, progress=sys.stderr) -> list[dict]:
+    """One row per file (see the module docstring)."""
+    rows = []
+    for f in files:
+        sc = load_scenario(f)
+        res = plan_scenario(sc)
+        row = {"task": sc.name, "N": sc.grasps_per_hand, "T": sc.duration, "rails": len(sc.handrails),
+               "success": res.success, "solve_time_s": res.solve_time_s, "total_time_s": res.total_time_s,
+               "iterations": res.iterations, "candidates": len(res.attempts), "reason": res.reason}
+        rows.append(row)
+        if progress is not None:
+            print(f"{sc.name}: {'ok' if res.success else 'FAILED'} in {res.total_time_s:.1f} s "
+                  f"({res.iterations} it){'' if res.success else ': ' + res.reason[:300]}", file=progress, flush=True)
+    return rows
+
+
+def _cell(s: str, limit: int = 400) -> str:
+    s = " ".join(str(s).split()).replace("|", "\\|")
+    return s if len(s) <= limit else s[:limit - 3] + "..."
+
+
+def table(rows: list[dict]) -> str:
+    head = ("| task | N | T (s) | rails | success | IPOPT solve (s) | plan_scenario total (s) | iterations "
+            "| candidates | reason (failures) |\n|---|---|---|---|---|---|---|---|---|---|")
+    body = [f"| {r['task']} | {r['N']} | {r['T']:.0f} | {r['rails']} | {'yes' if r['success'] else '**no**'} "
+            f"| {r['solve_time_s']:.1f} | {r['total_time_s']:.1f} | {r['iterations']} | {r['candidates']} "
+            f"| {_cell(r['reason'])} |" for r in rows]
+    ok = sum(r["success"] for r in rows)
+    return "\n".join([head, *body, "", f"Solved {ok} of {len(rows)}."])
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m benchmarks.ood_planner", description=__doc__.splitlines()[0])
+    p.add_argument("tasks", nargs="*", help="ood task stems or YAML paths (default: every ood task)")
+    args = p.parse_args(argv)
+    files = _select(args.tasks)
+    t0 = time.perf_counter()
+    rows = plan_all(files)
+    wall = time.perf_counter() - t0
+    print("# Planner on the ood suite\n")
+    print(f"Made by `{COMMAND}`" + (f" (tasks: {' '.join(args.tasks)})" if args.tasks else "") +
+          f" on {time.strftime('%Y-%m-%d')}, Python {platform.python_version()}, {platform.machine()}; "
+          f"default PlannerParameters, one task at a time, {wall:.0f} s in all. Times are wall-clock on a "
+          "shared 2-core machine (other jobs running): compare them with care.\n")
+    print("Tasks: `eva_gym/suites/ood/*.yaml` (each file's `description` says what is out of the generator's "
+          "distribution). IPOPT solve = summed over the candidates solved; iterations likewise.\n")
+    print(table(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
