@@ -5,9 +5,11 @@ Keys (``python -m benchmarks --only family``):
 - ``crawl_reset_ms``: median wall time of ``EvaCrawl-v0``'s reset (levels 0-2 drawn in turn: the
   generator's draws and screen, the rails placed, the IK start), beside ``EvaHandrail-v0``'s
   reset in the same run (``handrail_reset_ms``). Target <= 5 ms.
-- ``crawl_env_steps_per_s``: both hands held (the welded physics every step), beside
-  ``EvaHandrail-v0``'s (``handrail_env_steps_per_s``), interleaved repeats; ``crawl_to_handrail_step_ratio``
-  (target >= 0.9).
+- ``crawl_env_steps_per_s``: both hands held (the welded physics every step), drawn tasks
+  (levels 0-2), beside ``EvaHandrail-v0``'s (``handrail_env_steps_per_s``), interleaved repeats;
+  ``crawl_same_task_steps_per_s``: EvaCrawl-v0 running along_rail (``options``), the same task
+  as EvaHandrail-v0: ``crawl_to_handrail_step_ratio`` is that one's ratio (target >= 0.9; the
+  drawn tasks' own physics differs: other holds, other contacts).
 - ``family_planner_success_rate``: per level, the planner
   (:func:`baselines.planner.solve.plan_scenario`) on the first tasks of the ``test`` suite
   (``--quick``: 1 per level; full: 10 per level), with ``family_planner_solve_s`` (median wall time
@@ -50,14 +52,14 @@ def _reset_ms(env, n: int, options_of=None) -> float:
     return 1e3 * statistics.median(ts)
 
 
-def _steps_per_s(env, n: int) -> float:
-    env.reset(seed=0)
+def _steps_per_s(env, n: int, options=None) -> float:
+    env.reset(seed=0, options=options)
     a = _hold(env)
     t = time.perf_counter()
     for _ in range(n):
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
-            env.reset()
+            env.reset(options=options)
     return n / (time.perf_counter() - t)
 
 
@@ -67,14 +69,16 @@ def env_figures(quick: bool) -> dict:
     n_reset, n_step, rep = (20, 200, 3) if quick else (100, 1000, 5)
     crawl_ms = _reset_ms(crawl, n_reset)
     ref_ms = _reset_ms(ref, n_reset)
-    c, r = [], []
+    c, same, r = [], [], []
     for _ in range(rep):
         c.append(_steps_per_s(crawl, n_step))
+        same.append(_steps_per_s(crawl, n_step, {"scenario": "along_rail"}))
         r.append(_steps_per_s(ref, n_step))
     crawl.close(), ref.close()
     return {"crawl_reset_ms": crawl_ms, "handrail_reset_ms": ref_ms,
-            "crawl_env_steps_per_s": statistics.median(c), "handrail_env_steps_per_s": statistics.median(r),
-            "crawl_to_handrail_step_ratio": statistics.median([a / b for a, b in zip(c, r)])}
+            "crawl_env_steps_per_s": statistics.median(c), "crawl_same_task_steps_per_s": statistics.median(same),
+            "handrail_env_steps_per_s": statistics.median(r),
+            "crawl_to_handrail_step_ratio": statistics.median([a / b for a, b in zip(same, r)])}
 
 
 def family_figures(per_level: int) -> dict:

@@ -1,12 +1,15 @@
 """Plan every task of the ``ood`` suite (eva_gym/suites/ood/*.yaml) and print a markdown table.
 
-    python -m benchmarks.ood_planner [STEM_OR_PATH ...] > results/family/ood_planner.md
+    python -m benchmarks.ood_planner [--expert] [STEM_OR_PATH ...] > results/family/ood_planner.md
 
 One ``baselines.planner.solve.plan_scenario`` per task, one after the other, with the default
 :class:`~baselines.planner.parameters.PlannerParameters`. Per task: success, the IPOPT solve
 time summed over the solved candidates (wall, s), the whole ``plan_scenario`` time (candidate
 search, NLP build and dense check included), the IPOPT iterations summed over the candidates,
-the candidates solved, and the reason of a failure. Progress goes to stderr.
+the candidates solved, and the reason of a failure. ``--expert`` also executes each plan
+(:func:`baselines.rollout.rollout` on ``EvaHandrail-v0`` with the task, StartKick, seed 1000) and
+adds whether it reached the goal (:func:`baselines.rollout.reached`: 3 cm, 0.05 rad, no slip, no
+failure), the final errors and the failure class. Progress goes to stderr.
 
 Not part of ``python -m benchmarks`` (it defines no ``run``): a full pass takes minutes.
 """
@@ -22,7 +25,7 @@ from pathlib import Path
 from baselines.planner.solve import plan_scenario
 from eva_gym.scenario import load_scenario
 
-COMMAND = "python -m benchmarks.ood_planner > results/family/ood_planner.md"
+COMMAND = "python -m benchmarks.ood_planner --expert > results/family/ood_planner.md"
 
 
 def ood_files() -> list[Path]:
@@ -46,7 +49,7 @@ def _select(args: list[str]) -> list[Path]:
     return out
 
 
-def plan_all(files, progress=sys.stderr) -> list[dict]:
+def plan_all(files, progress=sys.stderr, expert: bool = False) -> list[dict]:
     """One row per file (see the module docstring)."""
     rows = []
     for f in files:
@@ -55,6 +58,14 @@ def plan_all(files, progress=sys.stderr) -> list[dict]:
         row = {"task": sc.name, "N": sc.grasps_per_hand, "T": sc.duration, "rails": len(sc.handrails),
                "success": res.success, "solve_time_s": res.solve_time_s, "total_time_s": res.total_time_s,
                "iterations": res.iterations, "candidates": len(res.attempts), "reason": res.reason}
+        if expert and res.success:
+            from baselines.perturb import StartKick
+            from baselines.rollout import rollout
+
+            m = rollout("EvaHandrail-v0", seed=1000, scenario=sc, plan=res.plan, wrappers=(StartKick,)).metrics
+            row.update({"reached": m["reached"], "final_error_m": m["final_error_m"],
+                        "final_yaw_error_rad": m["final_yaw_error_rad"],
+                        "failure_class": None if m["reached"] else m["failure_class"]})
         rows.append(row)
         if progress is not None:
             print(f"{sc.name}: {'ok' if res.success else 'FAILED'} in {res.total_time_s:.1f} s "
@@ -68,25 +79,41 @@ def _cell(s: str, limit: int = 400) -> str:
 
 
 def table(rows: list[dict]) -> str:
+    ex = any("reached" in r for r in rows)
     head = ("| task | N | T (s) | rails | success | IPOPT solve (s) | plan_scenario total (s) | iterations "
-            "| candidates | reason (failures) |\n|---|---|---|---|---|---|---|---|---|---|")
+            "| candidates | reason (failures) |" + (" expert reached | final error (m, rad) | failure class |" if ex else "")
+            + "\n|---|---|---|---|---|---|---|---|---|---|" + ("---|---|---|" if ex else ""))
+
+    def expert_cells(r):
+        if not ex:
+            return ""
+        if "reached" not in r:
+            return " - | - | plan_failed |"
+        return (f" {'yes' if r['reached'] else '**no**'} | {r['final_error_m']:.3f}, {r['final_yaw_error_rad']:.3f} "
+                f"| {r['failure_class'] or ''} |")
+
     body = [f"| {r['task']} | {r['N']} | {r['T']:.0f} | {r['rails']} | {'yes' if r['success'] else '**no**'} "
             f"| {r['solve_time_s']:.1f} | {r['total_time_s']:.1f} | {r['iterations']} | {r['candidates']} "
-            f"| {_cell(r['reason'])} |" for r in rows]
+            f"| {_cell(r['reason'])} |" + expert_cells(r) for r in rows]
     ok = sum(r["success"] for r in rows)
-    return "\n".join([head, *body, "", f"Solved {ok} of {len(rows)}."])
+    tail = [f"Solved {ok} of {len(rows)}."]
+    if ex:
+        tail.append(f"The expert reached the goal on {sum(bool(r.get('reached')) for r in rows)} of {len(rows)}.")
+    return "\n".join([head, *body, "", *tail])
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.ood_planner", description=__doc__.splitlines()[0])
     p.add_argument("tasks", nargs="*", help="ood task stems or YAML paths (default: every ood task)")
+    p.add_argument("--expert", action="store_true", help="also execute each plan with the expert")
     args = p.parse_args(argv)
     files = _select(args.tasks)
     t0 = time.perf_counter()
-    rows = plan_all(files)
+    rows = plan_all(files, expert=args.expert)
     wall = time.perf_counter() - t0
     print("# Planner on the ood suite\n")
-    print(f"Made by `{COMMAND}`" + (f" (tasks: {' '.join(args.tasks)})" if args.tasks else "") +
+    cmd = COMMAND if args.expert else COMMAND.replace(" --expert", "")
+    print(f"Made by `{cmd}`" + (f" (tasks: {' '.join(args.tasks)})" if args.tasks else "") +
           f" on {time.strftime('%Y-%m-%d')}, Python {platform.python_version()}, {platform.machine()}; "
           f"default PlannerParameters, one task at a time, {wall:.0f} s in all. Times are wall-clock on a "
           "shared 2-core machine (other jobs running): compare them with care.\n")

@@ -1,19 +1,20 @@
 """``EvaCrawl-v0``: the crawl task family, a new task from :mod:`eva_gym.generator` at every reset.
 
 The model is compiled once, with a pool of :data:`POOL_RAILS` rails; a reset places the drawn
-task's rails (capsule and stanchions: pose and size written into the env's private model) and
-parks the others far away, moves the surface to the task's height, and puts the arms on the start
-holds by inverse kinematics (:class:`eva_gym.reach.HandPlacer`). Nothing is recompiled.
+task's rails (each capsule and stanchion the one geom of a mocap body: its pose, and the capsule's
+length with its bounding volumes, written into the env's private model) and parks the others far
+away, moves the surface to the task's height, and puts the arms on the start holds by inverse
+kinematics (:class:`eva_gym.reach.HandPlacer`). Nothing is recompiled. The pool's 18 bodies cost
+the physics about 15 % over EvaHandrail-v0's two rails (55 against 48 us per RK4 step here).
 """
 from __future__ import annotations
-
-import math
 
 import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from eva_gym.env import OBSERVATION_STRUCTURE, EvaHandrailEnv
+from eva_gym import kernels
+from eva_gym.env import OBS_DIM, OBSERVATION_STRUCTURE, EvaHandrailEnv
 from eva_gym.generator import LEVELS, generate
 from eva_gym.reach import HandPlacer, start_qpos
 from eva_gym.scenario import Handrail, Scenario, ScenarioError, load_scenario
@@ -87,16 +88,13 @@ class EvaCrawlEnv(EvaHandrailEnv):
         """The episode's task as ``generate(task_seed, task_level)``; -1, -1 for a task passed in ``options``."""
         super().__init__(scenario=generate(0, self.levels[0]), **kwargs)
         m = self.model
-        # rails move at reset: the world body's bounding-volume tree (compiled for the parked
-        # rails) would go stale, so collisions are found by the per-geom bounds alone
-        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_MIDPHASE)
+        # each rail and stanchion is the one geom of its mocap body (eva_gym.scene.build_spec):
+        # placed through body_pos / body_quat, resized with its bounding volume (_resize)
         self._rail_geom = [m.geom(rail_geom_name(i)).id for i in range(POOL_RAILS)]
         self._stanchion_geom = [[m.geom(f"{rail_geom_name(i)}_stanchion_{e}").id for e in "ab"] for i in range(POOL_RAILS)]
         for ids in self._stanchion_geom:
             for g in ids:
-                m.geom_size[g] = [STANCHION_HALF_SIZE_M, STANCHION_HALF_SIZE_M, _STANCHION_HALF_HEIGHT_M]
-                m.geom_aabb[g, 3:] = m.geom_size[g]
-                m.geom_rbound[g] = float(np.linalg.norm(m.geom_size[g]))
+                self._resize(g, [STANCHION_HALF_SIZE_M, STANCHION_HALF_SIZE_M, _STANCHION_HALF_HEIGHT_M])
         self._surface_body = m.body(SURFACE_BODY).id
         self._placer = HandPlacer(m, self.robot)
         self.observation_space = spaces.Box(-np.inf, np.inf, (CRAWL_OBS_DIM,), np.float64)
@@ -159,6 +157,18 @@ class EvaCrawlEnv(EvaHandrailEnv):
             raise ScenarioError(f"{sc.name}: start.position puts the torso {torso_h:.3f} m above the surface, "
                                 f"inside the safety distance {self.robot.safety_distance_m} m (Eq. 20)")
 
+    def _resize(self, g: int, size) -> None:
+        """Resize geom g (a capsule or a box, the one geom of its body) with its bounding volumes:
+        the geom's AABB and bounding sphere, and its body's bounding-volume node (the broad phase's)."""
+        m = self.model
+        m.geom_size[g] = size
+        r, h = float(size[0]), float(size[1])
+        half = (r, r, h + r) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE else tuple(float(x) for x in size)
+        m.geom_aabb[g] = [0.0, 0.0, 0.0, *half]
+        m.geom_rbound[g] = h + r if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE else float(np.linalg.norm(size))
+        b = m.geom_bodyid[g]
+        m.bvh_aabb[m.body_bvhadr[b]] = m.geom_aabb[g]
+
     def _place(self, sc: Scenario) -> None:
         """Write the task's rails and surface into the private model and load it."""
         m = self.model
@@ -169,13 +179,12 @@ class EvaCrawlEnv(EvaHandrailEnv):
             else:
                 a, b = np.array([100.0 + 3 * i, 0.0, _PARK_Z_M]), np.array([101.0 + 3 * i, 0.0, _PARK_Z_M])
             half = 0.5 * float(np.linalg.norm(b - a))
-            m.geom_pos[g] = 0.5 * (a + b)
-            mujoco.mju_quatZ2Vec(m.geom_quat[g], (b - a) / (2 * half))
-            m.geom_size[g, :2] = [RAIL_RADIUS_M, half]
-            m.geom_aabb[g] = [0, 0, 0, RAIL_RADIUS_M, RAIL_RADIUS_M, half + RAIL_RADIUS_M]
-            m.geom_rbound[g] = half + RAIL_RADIUS_M
+            body = m.geom_bodyid[g]
+            m.body_pos[body] = 0.5 * (a + b)
+            mujoco.mju_quatZ2Vec(m.body_quat[body], (b - a) / (2 * half))
+            self._resize(g, [RAIL_RADIUS_M, half, 0.0])
             for sg, p in ((ga, a), (gb, b)):
-                m.geom_pos[sg] = [p[0], p[1], p[2] - _STANCHION_HALF_HEIGHT_M]
+                m.body_pos[m.geom_bodyid[sg]] = [p[0], p[1], p[2] - _STANCHION_HALF_HEIGHT_M]
         m.body_pos[self._surface_body] = [0.0, 0.0, sc.surface.height]  # mj_resetData: into mocap_pos
         self._load_task(sc)
 
@@ -187,26 +196,5 @@ class EvaCrawlEnv(EvaHandrailEnv):
     # ------------------------------------------------------------------ observation
     def _observe(self) -> None:
         super()._observe()
-        o, st = self._obs, self.observation_structure
-        R = self.data.xmat[self._torso].reshape(3, 3)
-        p = self.p_torso_W
-        o[st["goal_position_B"]] = R.T @ (self._goal_pos - p)
-        w, x, y, z = self._goal_quat
-        rel = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)) - self._rpy_now[2]
-        o[st["goal_yaw_B"]] = (math.cos(rel), math.sin(rel))
-        rails = self._rails  # (n, 8): a, b - a, 1/|b - a|^2, |b - a|
-        n = len(rails)
-        rm = o[st["rail_map_B"]].reshape(RAIL_MAP_K, 6)
-        rm[:] = 0.0
-        mask = o[st["rail_map_mask"]]
-        mask[:] = 0.0
-        if n:
-            a, ab = rails[:, 0:3], rails[:, 3:6]
-            t = np.clip(np.einsum("ij,ij->i", p - a, ab) * rails[:, 6], 0.0, 1.0)
-            dist = np.linalg.norm(a + t[:, None] * ab - p, axis=1)
-            for k, j in enumerate(np.argsort(dist, kind="stable")[:RAIL_MAP_K]):
-                ea, eb = R.T @ (a[j] - p), R.T @ (a[j] + ab[j] - p)
-                if eb[0] < ea[0]:
-                    ea, eb = eb, ea
-                rm[k, :3], rm[k, 3:] = ea, eb
-                mask[k] = 1.0
+        kernels.crawl_extras(self._obs, OBS_DIM, self.p_torso_W, self.data.xmat[self._torso].reshape(3, 3),
+                             self._goal_pos, self._goal_quat, float(self._rpy_now[2]), self._rails, RAIL_MAP_K)

@@ -427,3 +427,50 @@ def dls_ik(e, R, sites, p, hand_xmat, xaxis, xanchor, j0, j1, w, lam2, p_target,
                 acc += J[r, j] * u[r]
             v = q[7 * i + j] + acc
             out[7 * i + j] = lo[7 * i + j] if v < lo[7 * i + j] else (hi[7 * i + j] if v > hi[7 * i + j] else v)
+
+
+@_jit
+def crawl_extras(o, i0, p, R, goal_pos, goal_quat, yaw_now, rails, k_max):
+    """EvaCrawl-v0's observation past the first 67 entries, written into ``o[i0:]``
+    (:data:`eva_gym.crawl.CRAWL_OBSERVATION_STRUCTURE`): the goal in the torso frame (3), cos and
+    sin of the goal's yaw relative to the torso's (2), the ``k_max`` rail axes (``rails`` (n, 8),
+    :func:`eva_gym.latch.graspable_arrays`) nearest to the torso origin ``p`` by segment distance,
+    each as its endpoints in the torso frame (the one with the smaller torso-frame x first; 6 each,
+    zeros past the last rail), then their mask (k_max)."""
+    g0, g1, g2 = goal_pos[0] - p[0], goal_pos[1] - p[1], goal_pos[2] - p[2]
+    for a in range(3):
+        o[i0 + a] = _to_body(g0, g1, g2, R, a)
+    w, x, y, z = goal_quat[0], goal_quat[1], goal_quat[2], goal_quat[3]
+    rel = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)) - yaw_now
+    o[i0 + 3] = math.cos(rel)
+    o[i0 + 4] = math.sin(rel)
+    base, mbase = i0 + 5, i0 + 5 + 6 * k_max
+    for k in range(6 * k_max):
+        o[base + k] = 0.0
+    for k in range(k_max):
+        o[mbase + k] = 0.0
+    n = rails.shape[0]
+    dist = np.empty(n)
+    for j in range(n):
+        t = ((p[0] - rails[j, 0]) * rails[j, 3] + (p[1] - rails[j, 1]) * rails[j, 4]
+             + (p[2] - rails[j, 2]) * rails[j, 5]) * rails[j, 6]
+        t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+        d0 = rails[j, 0] + t * rails[j, 3] - p[0]
+        d1 = rails[j, 1] + t * rails[j, 4] - p[1]
+        d2 = rails[j, 2] + t * rails[j, 5] - p[2]
+        dist[j] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    order = np.argsort(dist, kind="mergesort")  # stable: ties keep the scenario's order
+    for k in range(min(n, k_max)):
+        j = order[k]
+        ea = np.empty(3)
+        eb = np.empty(3)
+        a0, a1, a2 = rails[j, 0] - p[0], rails[j, 1] - p[1], rails[j, 2] - p[2]
+        b0, b1, b2 = a0 + rails[j, 3], a1 + rails[j, 4], a2 + rails[j, 5]
+        for a in range(3):
+            ea[a] = _to_body(a0, a1, a2, R, a)
+            eb[a] = _to_body(b0, b1, b2, R, a)
+        first, second = (eb, ea) if eb[0] < ea[0] else (ea, eb)
+        for a in range(3):
+            o[base + 6 * k + a] = first[a]
+            o[base + 6 * k + 3 + a] = second[a]
+        o[mbase + k] = 1.0

@@ -37,6 +37,11 @@ def rail_geom_name(i: int) -> str:
     return f"handrail_{i}"
 
 
+def body_name(geom_name: str) -> str:
+    """The mocap body that carries a rail's or a stanchion's geom."""
+    return f"{geom_name}_body"
+
+
 @dataclass(frozen=True)
 class Scene:
     """A compiled scenario: the MuJoCo model, its robot constants and the scenario it came from."""
@@ -90,18 +95,24 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
                   size=[SURFACE_HALF_EXTENT_M, SURFACE_HALF_EXTENT_M, 0.05],
                   material="panel", contype=0, conaffinity=_SURFACE_AFFINITY)
 
+    # each rail and stanchion is the one geom of its own mocap body: EvaCrawl-v0 moves them per task
+    # (body_pos / body_quat, copied into mocap_pos / mocap_quat by mj_resetData) and a one-geom
+    # body's bounding volume is the geom's own, which it can update (a static world body's
+    # bounding-volume tree is built at compile time)
     for i, rail in enumerate(scenario.handrails):
         a, b = rail.axis_W(surf)
-        world.add_geom(name=rail_geom_name(i), type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                       fromto=[*a, *b], size=[RAIL_RADIUS_M, 0, 0], material="handrail",
-                       contype=0, conaffinity=_RAIL_AFFINITY)
+        body = world.add_body(name=body_name(rail_geom_name(i)), mocap=True, pos=(a + b) / 2.0, quat=_quat_z_to(b - a))
+        body.add_geom(name=rail_geom_name(i), type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                      size=[RAIL_RADIUS_M, float(np.linalg.norm(b - a)) / 2.0, 0], material="handrail",
+                      contype=0, conaffinity=_RAIL_AFFINITY)
         for end, p in (("a", a), ("b", b)):
             base = np.array([p[0], p[1], surf.height_at(p[0], p[1])])
             half = (p[2] - base[2]) / 2.0
-            world.add_geom(name=f"{rail_geom_name(i)}_stanchion_{end}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                           pos=(base + p) / 2.0,
-                           size=[STANCHION_HALF_SIZE_M, STANCHION_HALF_SIZE_M, half],
-                           material="handrail", contype=0, conaffinity=_RAIL_AFFINITY)
+            name = f"{rail_geom_name(i)}_stanchion_{end}"
+            body = world.add_body(name=body_name(name), mocap=True, pos=(base + p) / 2.0)
+            body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
+                          size=[STANCHION_HALF_SIZE_M, STANCHION_HALF_SIZE_M, half],
+                          material="handrail", contype=0, conaffinity=_RAIL_AFFINITY)
 
     world.add_camera(name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
                      pos=[-1.6, -2.2, 1.7], xyaxes=[0.81, -0.59, 0, 0.3, 0.41, 0.86])

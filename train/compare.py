@@ -4,8 +4,9 @@
                             [--demos ID=DATASET ...] [--timesteps ALGO=N ...] [--train-seed 0]
                             [--runs runs/compare] [--out DIR] [--overwrite] [--quiet]
 
-Per task: the plan (``results/planner/<scenario>/plan.npz`` when present, else solved), the
-executed expert (:class:`baselines.expert.PlanExpert` with the task's tuned parameters), and per
+Per task: the plan (solved in this run, :func:`baselines.rollout.load_plan`), the executed expert
+(:class:`baselines.expert.PlanExpert` with :func:`baselines.rollout.expert_params`, one set for
+every task), and per
 algorithm one agent trained with ``train.run.train`` in ``RUNS/<budget>/<task>/<algo>_s<train_seed>``
 (a finished run there with the same steps, dataset and today's hyperparameters,
 :func:`train.run.is_finished_run`, is loaded, not retrained). Expert and agents
@@ -164,8 +165,7 @@ def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, 
 
     scen = TASKS[env_id]
     t0 = time.perf_counter()
-    cached = (Path(__file__).resolve().parent.parent / "results" / "planner" / scen / "plan.npz").exists()
-    with stage(bar, f"{env_id}: plan" + ("" if cached else " (solving)")):
+    with stage(bar, f"{env_id}: plan (solving)"):  # results/ is an output: never read back as a plan
         plan = load_plan(scen)
     plan_seq = sequence_from_plan(plan)
     plan_row = _derived(plan_metrics(plan))
@@ -200,7 +200,7 @@ def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, 
             eval_wall[name] = time.perf_counter() - t1
     finally:
         env.close()
-    facts = {"scenario": scen, "plan_cached": cached, "plan_wall_s": plan_wall, "plan_status": plan.status.get("reason"),
+    facts = {"scenario": scen, "plan_wall_s": plan_wall, "plan_status": plan.status.get("reason"),
              "agents": {a: {k: v for k, v in agents[a].items() if k != "policy"} for a in algos},
              "eval_wall_s": eval_wall}
     return {"rows": rows, "seqs": seqs, "paths": paths, "plan": plan, "facts": facts}
@@ -408,11 +408,11 @@ def write_report(out: Path, results: dict, seeds: list[int], algos: list[str], b
          f"- Budget `{budget}` ({BUDGET_NOTE[budget]}); evaluation reset seeds {seeds}; every episode starts with "
          f"`baselines.perturb.StartKick(v_mps={KICK['v_mps']}, w_radps={KICK['w_radps']})`; deterministic actions.",
          "- Plan: the paper's optimizer (`baselines.planner`); expert: `baselines.expert.PlanExpert` with "
-         "`baselines.rollout.EXPERT_TUNING`."]
+         "`baselines.rollout.expert_params` (`DEFAULT_EXPERT`, the same on every task)."]
     for env_id, res in results.items():
         f = res["facts"]
         L.append(f"- {env_id} (scenario `{f['scenario']}`): plan "
-                 f"{'loaded from results/planner/' + f['scenario'] + '/plan.npz' if f['plan_cached'] else 'solved in this run'}"
+                 "solved in this run"
                  f" ({f['plan_wall_s']:.1f} s).")
         for a, ag in f["agents"].items():
             L.append(f"  - {shown(a)}: {ag['steps']:,} env steps, train seed {ag['seed']}, `{ag['run']}` "
