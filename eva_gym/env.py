@@ -204,7 +204,14 @@ class EvaHandrailEnv(gym.Env):
 
     - v0: first release. 2026-12-18 (issue 19): RK4 physics, drives with back-EMF, armature 0.1,
       the ``collision`` reward term, failure and ``contact_impulse``; trajectories differ from
-      the first release's (which let arm motion alone move the CoM by metres).
+      the first release's (which let arm motion alone move the CoM by metres). 2026-12-18
+      (issue 21): a hand in ``start.grasping`` starts on its nearest rail point inside its Eq. 13
+      box, placed by IK (:mod:`eva_gym.reach`; the built-ins' start states are unchanged: their
+      rails run through the nominal grasp sites); a scenario whose goal no hand's box reaches is
+      refused (``ScenarioError`` naming ``goal``); bool actions are numbers; ``width``,
+      ``height`` and ``camera_name`` are checked at construction; rails and the surface are mocap
+      bodies of the scene (the same physics). The task family is ``EvaCrawl-v0``
+      (:class:`eva_gym.crawl.EvaCrawlEnv`: a task per reset, the goal and a rail map observed).
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
