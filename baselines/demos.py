@@ -90,7 +90,12 @@ def make_env(env_id: str, kick_v_mps: float = START_KICK[0], kick_w_radps: float
 
 
 def make_expert(env_id: str, env):
-    """The expert of ``env_id`` for ``env``: the planner's crawl, or the scripted reach."""
+    """The expert of ``env_id`` for ``env``: the planner's crawl, or the scripted reach. EvaCrawl-v0
+    has none for the env as a whole: each episode's task is planned on its own
+    (:func:`baselines.labelling.label_episode`)."""
+    if env_id == "EvaCrawl-v0":
+        raise ValueError("make_expert: EvaCrawl-v0 draws a task per reset; baselines.labelling.label_episode plans "
+                         "and executes each episode")
     if env_id in ENV_SCENARIO:
         sc = ENV_SCENARIO[env_id]
         return PlanExpert(load_plan(sc), env, expert_params(sc))

@@ -87,3 +87,21 @@ def test_buffers_make_a_minari_dataset(tmp_path, monkeypatch):
                                             eval_env=None, env=None)
     eps = list(ds.iterate_episodes())
     assert [int(e.observations[0, 0]) for e in eps] == [5, 6] and ds.total_steps == 6
+
+
+def test_demos_collects_a_crawl_dataset_that_records_its_tasks(tmp_path, monkeypatch):
+    # baselines.demos' EvaCrawl-v0 path end to end, in process (workers=0); seed 0's task was
+    # planned by test_one_real_episode_records_its_task in this process (plan_for caches it)
+    from baselines.demos import collect
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
+    ds, succ = collect("EvaCrawl-v0", 1, "eva/crawl-test-v0", seed=0, workers=0, quiet=True)
+    assert ds.total_episodes == 1 and len(succ) == 1
+    ep = next(ds.iterate_episodes())
+    assert ep.observations.shape[1] == 100 and len(ep.actions) == ds.total_steps
+    level, seed = int(ep.infos["task_level"][0]), int(ep.infos["task_seed"][0])
+    assert ds.recover_environment().spec.id == "EvaCrawl-v0"
+    assert (tmp_path / "eva" / "crawl-test-v0" / "labelling_log.jsonl").exists()
+    assert not (tmp_path / "eva" / "crawl-test-v0.partial").exists()  # staging removed once complete
+    assert generate(seed, level).name == json.loads(
+        (tmp_path / "eva" / "crawl-test-v0" / "labelling_log.jsonl").read_text().splitlines()[0])["task"]
