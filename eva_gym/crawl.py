@@ -113,7 +113,7 @@ class EvaCrawlEnv(EvaHandrailEnv):
             if isinstance(lv, bool) or not isinstance(lv, (int, np.integer)) or int(lv) not in LEVELS:
                 raise ValueError(f"level: expected one of {list(LEVELS)} or a list of them, got {level!r}")
         if not levels:
-            raise ValueError("level: expected one of {list(LEVELS)} or a non-empty list of them, got []")
+            raise ValueError(f"level: expected one of {list(LEVELS)} or a non-empty list of them, got []")
         return tuple(int(lv) for lv in levels)
 
     def _scene_scenario(self, scenario: Scenario) -> Scenario:
