@@ -37,6 +37,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from baselines.demos import _flat_info, make_env  # demos imports this module only inside a function
+from baselines.expert import PlanExpert
+from baselines.rollout import expert_params, plan_for
+
 STAGING_SUFFIX = ".partial"
 
 
@@ -47,10 +51,6 @@ def label_episode(env_id: str, seed: int, action_noise: float = 0.0, env_kwargs:
     "failure_class", "reason", "wall_s", "plan_s"}`` and, when the plan succeeded, the episode's
     ``observations`` (T+1, ...), ``actions``, ``rewards``, ``terminations``, ``truncations`` (T)
     and ``infos`` (a dict of (T+1, ...) arrays, :data:`baselines.demos.INFO_KEYS` plus the task)."""
-    from baselines.demos import make_env
-    from baselines.expert import PlanExpert
-    from baselines.rollout import expert_params, plan_for
-
     t0 = time.perf_counter()
     env = make_env(env_id, action_noise=action_noise, **(env_kwargs or {}))
     try:
@@ -88,8 +88,7 @@ def label_episode(env_id: str, seed: int, action_noise: float = 0.0, env_kwargs:
 
 
 def _task_info(info: dict) -> dict:
-    from baselines.demos import _flat_info
-
+    """:func:`baselines.demos._flat_info` plus the task (called every step)."""
     flat = _flat_info(info)
     flat["task_seed"] = np.int64(info["task_seed"])
     flat["task_level"] = np.int64(info["task_level"])

@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from baselines.planner.solve import goal_unreachable, plan_scenario, replan
+from baselines.planner.solve import plan_scenario, replan
+from eva_gym.reach import goal_unreachable
 from eva_gym.scenario import load_scenario
 
 ROBUSTNESS_VARIANTS = 50

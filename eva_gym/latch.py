@@ -61,8 +61,7 @@ def nearest_graspable(scenario: Scenario, p_W) -> GraspPoint | None:
             best = GraspPoint(i, q, dist, t * float(np.linalg.norm(ab)))
     surf = scenario.surface
     if surf.graspable:
-        n = surf.normal_at()
-        base = np.array([0.0, 0.0, surf.height]) + surf.standoff * n  # a point of the grasp plane
+        n, base = surf.grasp_plane()
         q = p - np.dot(p - base, n) * n
         dist = float(abs(np.dot(p - base, n)))
         if best is None or dist < best.distance:
@@ -81,8 +80,7 @@ def graspable_arrays(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, bool]:
         ab = b - a
         rails.append([*a, *ab, 1.0 / float(ab @ ab), float(np.linalg.norm(ab))])
     surf = scenario.surface
-    n = surf.normal_at()
-    plane = np.array([0.0, 0.0, surf.height]) + surf.standoff * n
+    n, plane = surf.grasp_plane()
     return (np.array(rails, dtype=float).reshape(-1, 8),
             np.concatenate((n, plane, [surf.height, surf.slope[0], surf.slope[1]])), bool(surf.graspable))
 

@@ -83,8 +83,7 @@ def box_meets(scenario: Scenario, graspable: int, o_W, R, p_bar_B, eps) -> bool:
         a, b = scenario.handrails[graspable].axis_W(surf)
         return box_interval(a, b, o_W, R, p_bar_B, eps) is not None
     # the grasp plane crosses the box: its corners lie on both sides (or on it)
-    n = surf.normal_at()
-    base = np.array([0.0, 0.0, surf.height]) + surf.standoff * n
+    n, base = surf.grasp_plane()
     signs = np.array(list(itertools.product((-1, 1), repeat=3)), float)
     corners = o_W + (p_bar_B + signs * eps) @ R.T
     side = (corners - base) @ n
@@ -158,8 +157,7 @@ def start_holds(scenario: Scenario, robot: RobotInfo) -> dict[str, GraspPoint]:
             if np.isfinite(dist[i]):
                 best = GraspPoint(i, Q[i].copy(), float(dist[i]), float(t[i] * np.linalg.norm(AB[i])))
         if surf.graspable:
-            n = surf.normal_at()
-            base = np.array([0.0, 0.0, surf.height]) + surf.standoff * n
+            n, base = surf.grasp_plane()
             q = nominal - np.dot(nominal - base, n) * n
             inside = np.all(np.abs(R.T @ (q - o) - p_bar) <= eps)
             dist = float(np.linalg.norm(q - nominal))
@@ -195,11 +193,14 @@ class HandPlacer:
         self._torso = model.body(TORSO_BODY).id
         self._jacp, self._jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
         self._damp = _IK_DAMPING * np.eye(6)
-        # the hand's nominal orientation relative to the torso (torso at identity)
+        # the hand's orientation relative to the torso at the nominal arms (R_torso^T R_hand)
         d = self.data
-        set_start_torso(model, d.qpos, _IDENTITY_SCENARIO, robot)
+        d.qpos[:] = model.qpos0
+        for hand in HANDS:
+            d.qpos[robot.qpos_adr[hand]] = robot.nominal_q[hand]
         mujoco.mj_kinematics(model, d)
-        self._R_rel = {h: d.xmat[self._body[h]].reshape(3, 3).copy() for h in HANDS}
+        R_torso = d.xmat[self._torso].reshape(3, 3)
+        self._R_rel = {h: R_torso.T @ d.xmat[self._body[h]].reshape(3, 3) for h in HANDS}
 
     def place(self, qpos: np.ndarray, targets: dict[str, np.ndarray], where: str = "start") -> dict[str, float]:
         """Move the arms in ``qpos`` (in place; torso untouched) so each hand's grasp site reaches
@@ -240,10 +241,6 @@ class HandPlacer:
             out[hand] = err
         qpos[:] = d.qpos
         return out
-
-
-_IDENTITY_SCENARIO = Scenario.from_dict({"name": "identity", "duration": 1.0, "grasps_per_hand": 1,
-                                         "start": {"position": [0.0, 0.0, 0.0]}, "goal": {"position": [0.0, 0.0, 0.0]}})
 
 
 def start_qpos(model: mujoco.MjModel, robot: RobotInfo, scenario: Scenario,

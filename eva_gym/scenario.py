@@ -139,6 +139,12 @@ class Surface:
         n = np.array([-self.slope[0], -self.slope[1], 1.0])
         return n / np.linalg.norm(n)
 
+    def grasp_plane(self) -> tuple[np.ndarray, np.ndarray]:
+        """(unit normal n, a point) of the plane a hand holds when the surface is graspable: the
+        surface raised by ``standoff`` along n (Eq. 15's d), m."""
+        n = self.normal_at()
+        return n, np.array([0.0, 0.0, self.height]) + self.standoff * n
+
     @staticmethod
     def from_dict(d: Any, where: str = "surface") -> "Surface":
         d = _check_keys(d, where, (), ("height", "slope", "graspable", "standoff"))

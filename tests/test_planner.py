@@ -234,7 +234,7 @@ def test_goal_5m_away_fails_with_reason():
 def test_goal_box_check_is_exact_on_a_rail():
     # The box test is exact: a rail through the goal box meets it; moved out across by 1 mm
     # beyond the box's half extent (y) it does not, nor does a segment that stops 1 mm short.
-    from baselines.planner.solve import goal_graspables, goal_unreachable, meets_box
+    from eva_gym.reach import box_interval, goal_graspables, goal_unreachable
     from eva_gym.robot import robot_info, rpy_to_matrix
     rb = robot_info()
     sc = load_scenario("along_rail")
@@ -244,15 +244,15 @@ def test_goal_box_check_is_exact_on_a_rail():
     centre = o + R @ pb
     along = R @ np.array([1.0, 0.0, 0.0])
     side = R @ np.array([0.0, 1.0, 0.0])
-    def rail(a, b):
-        return C.Graspable(0, np.asarray(a, float), np.asarray(b, float))
-    assert meets_box(rail(centre - along, centre + along), sc, o, R, pb, eps)
+    def meets_box(a, b):
+        return box_interval(np.asarray(a, float), np.asarray(b, float), o, R, pb, eps) is not None
+    assert meets_box(centre - along, centre + along)
     off = centre + (eps[1] - 1e-3) * side
-    assert meets_box(rail(off - along, off + along), sc, o, R, pb, eps)
+    assert meets_box(off - along, off + along)
     off = centre + (eps[1] + 1e-3) * side
-    assert not meets_box(rail(off - along, off + along), sc, o, R, pb, eps)
+    assert not meets_box(off - along, off + along)
     short = centre - (eps[0] + 1e-3) * along
-    assert not meets_box(rail(short - along, short), sc, o, R, pb, eps)
+    assert not meets_box(short - along, short)
     assert goal_graspables(sc, rb) == {"left": [0], "right": [1]} and goal_unreachable(sc, rb) == ""
 
 

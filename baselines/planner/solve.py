@@ -23,9 +23,8 @@ import numpy as np
 
 from eva_gym.robot import RobotInfo, robot_info, rpy_to_matrix
 from eva_gym.scenario import Scenario, ScenarioError, load_scenario
-from eva_gym import reach
 from eva_gym.scene import RAIL_CLEARANCE_M, rails_under_torso, torso_floor_z
-from eva_gym.reach import box_interval, box_meets, goal_unreachable  # noqa: F401  (goal_unreachable: the planner's API)
+from eva_gym.reach import goal_graspables, goal_unreachable
 
 from . import constraints as C
 from .formulation import Boundary, Candidate, Formulation, linear_solver_problem, min_jerk, seed_durations
@@ -81,21 +80,6 @@ def _distance(g: C.Graspable, p: np.ndarray, sc: Scenario) -> float:
     return abs(float(p[2] - C.surface_point(sc, p[:2])[2]))
 
 
-def meets_box(g: C.Graspable, sc: Scenario, o_W: np.ndarray, R: np.ndarray, p_bar_B: np.ndarray,
-              eps: np.ndarray) -> bool:
-    """Whether some point of graspable ``g`` lies in the Eq. 13 box of a torso at (o, R)
-    (:mod:`eva_gym.reach`, the one definition)."""
-    if g.is_rail:
-        return box_interval(g.a_W, g.b_W, o_W, R, p_bar_B, eps) is not None
-    return box_meets(sc, g.gid, o_W, R, p_bar_B, eps)
-
-
-def goal_graspables(sc: Scenario, robot: RobotInfo, sites: dict | None = None) -> dict[str, list[int]]:
-    """Per hand, the graspables that meet its Eq. 13 box at the goal pose
-    (:func:`eva_gym.reach.goal_graspables`; ``sites`` is accepted for the old signature)."""
-    return reach.goal_graspables(sc, robot)
-
-
 def start_graspables(sc: Scenario, robot: RobotInfo, sites: dict) -> tuple[dict, str]:
     """Graspable id each hand starts on, or ({}, reason)."""
     bnd = Boundary.of(sc, robot)
@@ -120,7 +104,7 @@ def candidates(sc: Scenario, robot: RobotInfo, prm: PlannerParameters) -> tuple[
     T, N = sc.duration, sc.grasps_per_hand
     eps = robot.workspace_half_extent_m
     reach = 1.5 * float(np.linalg.norm(eps))
-    goal_ok = goal_graspables(sc, robot, sites)
+    goal_ok = goal_graspables(sc, robot)
     if not all(goal_ok.values()):
         return [], goal_unreachable(sc, robot, goal_ok)
     og = robot.torso_position_W(sc.goal, sc.surface)
