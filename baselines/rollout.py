@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 import eva_gym  # noqa: F401  (registers the env ids)
+from eva_gym.robot import quat_wxyz_to_rpy
 from eva_gym.scenario import HANDS, Scenario, load_scenario
 
 from .expert import ExpertParams, PlanExpert
@@ -319,9 +320,4 @@ def _plan_failed(u, info, reason: str) -> RolloutResult:
 
 
 def _goal_yaw(u) -> float:
-    from eva_gym.robot import matrix_to_rpy
-    q = u.goal_quat_wxyz
-    import mujoco
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, q)
-    return float(matrix_to_rpy(R)[2])
+    return float(quat_wxyz_to_rpy(u.goal_quat_wxyz)[2])

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from eva_gym.reach import BOX_MARGIN_M, goal_graspables, graspables_in_box, start_holds
-from eva_gym.robot import RobotInfo, robot_info, rpy_to_matrix
+from eva_gym.robot import RobotInfo, robot_info, rpy_to_matrix, wrap_angle
 from eva_gym.scenario import Handrail, Pose, Scenario, ScenarioError, Surface, Weights
 from eva_gym.scene import torso_floor_z
 
@@ -110,16 +110,12 @@ def screen(sc: Scenario, robot: RobotInfo) -> str:
         return f"at the goal no rail meets the {' and '.join(bad)} hand's box"
     o0 = robot.torso_position_W(sc.start, sc.surface)
     og = robot.torso_position_W(sc.goal, sc.surface)
-    y0, yg = sc.start.yaw, sc.start.yaw + _wrap(sc.goal.yaw - sc.start.yaw)
+    y0, yg = sc.start.yaw, sc.start.yaw + wrap_angle(sc.goal.yaw - sc.start.yaw)
     for s in np.linspace(0.0, 1.0, PATH_SAMPLES)[1:-1]:
         R = rpy_to_matrix((0.0, 0.0, y0 + s * (yg - y0)))
         if not any(graspables_in_box(sc, robot, o0 + s * (og - o0), R, BOX_MARGIN_M).values()):
             return f"at {s:.0%} of the straight path no rail meets either hand's box"
     return ""
-
-
-def _wrap(a: float) -> float:
-    return float((a + math.pi) % (2 * math.pi) - math.pi)
 
 
 def _propose(rng: np.random.Generator, seed: int, level: int, rb: RobotInfo) -> Scenario | None:
@@ -187,8 +183,8 @@ def _propose(rng: np.random.Generator, seed: int, level: int, rb: RobotInfo) -> 
     goal_xy = world((dx, dy))
     n = 1 + math.ceil(abs(dx) / STEP_ALONG_M + abs(dy) / STEP_LATERAL_M + abs(dyaw) / STEP_YAW_RAD)
     n = max(MIN_GRASPS, n)
-    start = Pose((round(float(x0), 4), round(float(y0), 4)), (0.0, 0.0, round(_wrap(psi0), 4)), ("left", "right"))
-    goal = Pose(goal_xy, (0.0, 0.0, round(_wrap(psi_rails + dyaw), 4)))
+    start = Pose((round(float(x0), 4), round(float(y0), 4)), (0.0, 0.0, round(wrap_angle(psi0), 4)), ("left", "right"))
+    goal = Pose(goal_xy, (0.0, 0.0, round(wrap_angle(psi_rails + dyaw), 4)))
     sc = Scenario(name=f"crawl-l{level}-s{seed}", duration=float(1.0 + SECONDS_PER_STEP * (n - 1)),
                   grasps_per_hand=n, start=start, goal=goal, surface=surface, handrails=handrails,
                   weights=Weights(),

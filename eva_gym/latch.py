@@ -142,8 +142,7 @@ class GraspLatch:
         """Grasp ``scenario``'s graspables from now on (a task placed on the same model); releases both hands."""
         self.scenario = scenario
         self.rails, self.surf, self.surf_graspable = graspable_arrays(scenario)
-        if hasattr(self, "_vel"):
-            self.reset()
+        self.reset()
 
     # ------------------------------------------------------------------ queries
     def is_latched(self, hand: str) -> bool:

@@ -5,6 +5,8 @@ Nothing here restates a mass, a length or a limit: every number is read from the
 """
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -241,6 +243,18 @@ def rpy_to_quat_wxyz(rpy) -> np.ndarray:
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, rpy_to_matrix(rpy).ravel())
     return q
+
+
+def quat_wxyz_to_rpy(q) -> np.ndarray:
+    """Roll, pitch, yaw (rad, :func:`matrix_to_rpy`) of a quaternion (w, x, y, z)."""
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, np.asarray(q, dtype=float))
+    return matrix_to_rpy(R)
+
+
+def wrap_angle(a: float) -> float:
+    """An angle in [-pi, pi), rad."""
+    return float((a + math.pi) % (2 * math.pi) - math.pi)
 
 
 def matrix_to_rpy(R) -> np.ndarray:

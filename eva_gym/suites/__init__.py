@@ -13,17 +13,15 @@ record per episode and the success rate per level.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-import mujoco
 import numpy as np
 
 from eva_gym.generator import LEVELS, generate
-from eva_gym.robot import matrix_to_rpy
+from eva_gym.robot import quat_wxyz_to_rpy, wrap_angle
 from eva_gym.scenario import Scenario, ScenarioError, load_scenario
 
 TRAIN_SEED_LIMIT = 2 ** 30
@@ -74,12 +72,6 @@ def load_suite(name: "str | Path", n: int | None = None) -> list[SuiteTask]:
     return tasks[:n] if n else tasks
 
 
-def _yaw_of(quat_wxyz) -> float:
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, np.asarray(quat_wxyz, float))
-    return float(matrix_to_rpy(R.reshape(3, 3))[2])
-
-
 def _act_fn(policy) -> Callable[[np.ndarray], np.ndarray]:
     if hasattr(policy, "predict"):
         return lambda obs: policy.predict(obs, deterministic=True)[0]
@@ -123,11 +115,11 @@ def evaluate(policy, suite: "str | Path | Iterable[SuiteTask]", *, n: int | None
                 grasps += sum(e["kind"] == "grasp" for e in info["grasp_events"])
                 slips += sum(e["kind"] == "slip" for e in info["grasp_events"])
                 done = term or trunc
-            yaw_goal = _yaw_of(u.goal_quat_wxyz)
+            yaw_goal = quat_wxyz_to_rpy(u.goal_quat_wxyz)[2]
             episodes.append({
                 "task": task.scenario.name, "level": task.level, "success": bool(info["is_success"]),
                 "failure": info["failure"], "final_position_error_m": float(u.position_error_m),
-                "final_yaw_error_rad": float(abs((info["torso_rpy"][2] - yaw_goal + math.pi) % (2 * math.pi) - math.pi)),
+                "final_yaw_error_rad": abs(wrap_angle(info["torso_rpy"][2] - yaw_goal)),
                 "time_s": float(u.data.time), "return": ret, "grasps": grasps, "slips": slips,
                 "contact_impulse_Ns": impulse})
     finally:
