@@ -10,17 +10,17 @@ expert's local blend, by the planner replanning from the executed state with the
 fallback, or not at all), expert_planner_replan_success_rate (of the replans the planner
 attempted in those episodes, not refused before solving for a schedule mismatch, the fraction
 that solved), expert_episode_wall_s, and (full) expert_success_rate_paper_controllers: the same
-seeds with the paper's controllers as the env's tracker (baselines.rollout.paper_tracker).
-Starts are perturbed with baselines.perturb.StartKick (random torso twist within 1 cm/s, 0.01 rad/s).
+seeds with the paper's controllers as the env's tracker (baselines.expert.rollout.paper_tracker).
+Starts are perturbed with baselines.expert.perturb.StartKick (random torso twist within 1 cm/s, 0.01 rad/s).
 quick: 5 seeds, no push study; full: 20 seeds (1000..1019) and the push study. The one expert set
-(baselines.rollout.DEFAULT_EXPERT) was chosen on these seeds: they are no longer held out.
-expert_failure_classes: per task, how many seeds failed of each baselines.rollout.failure_class.
+(baselines.expert.rollout.DEFAULT_EXPERT) was chosen on these seeds: they are no longer held out.
+expert_failure_classes: per task, how many seeds failed of each baselines.expert.rollout.failure_class.
 
     python -m benchmarks.expert [--full] [--scenario FILE.yaml ...] [--seeds N]
 
 ``--scenario`` adds tasks (any Scenario file, run in EvaHandrail-v0 with ``scenario=``): each is
-planned in process (baselines.rollout.plan_for) and run with the same expert settings as the
-built-in tasks (baselines.rollout.expert_params: nothing is keyed by a scenario's name).
+planned in process (baselines.expert.rollout.plan_for) and run with the same expert settings as the
+built-in tasks (baselines.expert.rollout.expert_params: nothing is keyed by a scenario's name).
 """
 from __future__ import annotations
 
@@ -30,14 +30,15 @@ from collections import Counter
 
 import numpy as np
 
-from baselines.perturb import StartKick, TorsoPush
-from baselines.rollout import ENV_SCENARIO, expert_params, rollout
+from baselines.expert.perturb import StartKick, TorsoPush
+from baselines.expert.rollout import expert_params, rollout
+from eva_gym.registration import ENV_SCENARIOS
 from eva_gym.scenario import load_scenario
 
 
 SEED0 = 1000
 """Benchmark seeds start here. The former per-name settings were chosen on seeds 0..19; the one set
-that replaced them (baselines.rollout.DEFAULT_EXPERT) was chosen on 1000..1019 (and checked on
+that replaced them (baselines.expert.rollout.DEFAULT_EXPERT) was chosen on 1000..1019 (and checked on
 0..19), so these seeds are no longer held out for it."""
 
 
@@ -51,7 +52,7 @@ def _rate(env_id, scenario, seeds, wrappers, planner_replan=False, paper_control
 
 def tasks(scenario_files=()) -> dict:
     """Task key -> (env id, Scenario): the crawl ids' built-ins, then each file in EvaHandrail-v0."""
-    out = {sc: (env_id, load_scenario(sc)) for env_id, sc in ENV_SCENARIO.items()}
+    out = {sc: (env_id, load_scenario(sc)) for env_id, sc in ENV_SCENARIOS.items()}
     for f in scenario_files:
         sc = load_scenario(f)
         key = sc.name if sc.name not in out else str(f)

@@ -15,13 +15,13 @@ Keys (``python -m benchmarks --only family``):
   (``--quick``: 1 per level; full: 10 per level), with ``family_planner_solve_s`` (median wall time
   per task, solver builds included: one process, the solver cache warm after the first of a
   structure).
-- ``family_expert_success_rate``: per level, the expert (:func:`baselines.rollout.rollout` on
+- ``family_expert_success_rate``: per level, the expert (:func:`baselines.expert.rollout.rollout` on
   ``EvaHandrail-v0`` with the task as ``scenario=``, StartKick, seed 1000 + k) on the same tasks:
-  success = :func:`baselines.rollout.reached` (final torso error <= 3 cm and yaw <= 0.05 rad, no
+  success = :func:`baselines.expert.rollout.reached` (final torso error <= 3 cm and yaw <= 0.05 rad, no
   slip, no env failure); ``family_expert_failures``: the episodes that did not, per failure class
-  (:func:`baselines.rollout.failure_class`; ``missed_grasp`` there: a grasp missed or latched
+  (:func:`baselines.expert.rollout.failure_class`; ``missed_grasp`` there: a grasp missed or latched
   more than 2 cm off its planned point, and the goal not reached).
-- ``labelled_episodes_per_min`` (full only): ``baselines.labelling.run`` on EvaCrawl-v0 with 1
+- ``labelled_episodes_per_min`` (full only): ``baselines.expert.labelling.run`` on EvaCrawl-v0 with 1
   and 2 Ray workers (embedded Ray, fresh workers: their solver builds included), 4 episodes each.
 """
 from __future__ import annotations
@@ -82,8 +82,8 @@ def env_figures(quick: bool) -> dict:
 
 
 def family_figures(per_level: int) -> dict:
-    from baselines.perturb import StartKick
-    from baselines.rollout import FAILURE_CLASSES, plan_for, rollout
+    from baselines.expert.perturb import StartKick
+    from baselines.expert.rollout import FAILURE_CLASSES, plan_for, rollout
     from eva_gym.suites import load_suite
 
     tasks = load_suite("test", 3 * per_level)
@@ -109,7 +109,7 @@ def family_figures(per_level: int) -> dict:
 
 
 def labelling_figures(episodes: int = 4) -> dict:
-    from baselines.labelling import run
+    from baselines.expert.labelling import run
 
     out = {}
     for workers in (1, 2):

@@ -7,8 +7,8 @@ One ``baselines.planner.solve.plan_scenario`` per task, one after the other, wit
 time summed over the solved candidates (wall, s), the whole ``plan_scenario`` time (candidate
 search, NLP build and dense check included), the IPOPT iterations summed over the candidates,
 the candidates solved, and the reason of a failure. ``--expert`` also executes each plan
-(:func:`baselines.rollout.rollout` on ``EvaHandrail-v0`` with the task, StartKick, seed 1000) and
-adds whether it reached the goal (:func:`baselines.rollout.reached`: 3 cm, 0.05 rad, no slip, no
+(:func:`baselines.expert.rollout.rollout` on ``EvaHandrail-v0`` with the task, StartKick, seed 1000) and
+adds whether it reached the goal (:func:`baselines.expert.rollout.reached`: 3 cm, 0.05 rad, no slip, no
 failure), the final errors and the failure class. Progress goes to stderr.
 
 Not part of ``python -m benchmarks`` (it defines no ``run``): a full pass takes minutes.
@@ -59,8 +59,8 @@ def plan_all(files, progress=sys.stderr, expert: bool = False) -> list[dict]:
                "success": res.success, "solve_time_s": res.solve_time_s, "total_time_s": res.total_time_s,
                "iterations": res.iterations, "candidates": len(res.attempts), "reason": res.reason}
         if expert and res.success:
-            from baselines.perturb import StartKick
-            from baselines.rollout import rollout
+            from baselines.expert.perturb import StartKick
+            from baselines.expert.rollout import rollout
 
             m = rollout("EvaHandrail-v0", seed=1000, scenario=sc, plan=res.plan, wrappers=(StartKick,)).metrics
             row.update({"reached": m["reached"], "final_error_m": m["final_error_m"],

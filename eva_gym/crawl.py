@@ -14,7 +14,7 @@ import numpy as np
 from gymnasium import spaces
 
 from eva_gym import kernels
-from eva_gym.env import OBS_DIM, OBSERVATION_STRUCTURE, EvaHandrailEnv
+from eva_gym.env import OBSERVATION_STRUCTURE, EvaHandrailEnv, observation_slices
 from eva_gym.generator import LEVELS, generate
 from eva_gym.reach import HandPlacer, start_qpos
 from eva_gym.scenario import Handrail, Scenario, ScenarioError, load_scenario
@@ -98,11 +98,8 @@ class EvaCrawlEnv(EvaHandrailEnv):
         self._surface_body = m.body(SURFACE_BODY).id
         self._placer = HandPlacer(m, self.robot)
         self.observation_space = spaces.Box(-np.inf, np.inf, (CRAWL_OBS_DIM,), np.float64)
-        self.observation_structure = {}
-        i = 0
-        for k, n in CRAWL_OBSERVATION_STRUCTURE.items():
-            self.observation_structure[k] = slice(i, i + n)
-            i += n
+        self.observation_structure = observation_slices(CRAWL_OBSERVATION_STRUCTURE)
+        self._crawl_at = kernels.part_offsets(self.observation_structure, kernels.CRAWL_PARTS)
         self._obs = np.zeros(CRAWL_OBS_DIM)
         self._place(self.scenario)
 
@@ -196,5 +193,5 @@ class EvaCrawlEnv(EvaHandrailEnv):
     # ------------------------------------------------------------------ observation
     def _observe(self) -> None:
         super()._observe()
-        kernels.crawl_extras(self._obs, OBS_DIM, self.p_torso_W, self.data.xmat[self._torso].reshape(3, 3),
+        kernels.crawl_extras(self._obs, self._crawl_at, self.p_torso_W, self.data.xmat[self._torso].reshape(3, 3),
                              self._goal_pos, self._goal_quat, float(self._rpy_now[2]), self._rails, RAIL_MAP_K)

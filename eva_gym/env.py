@@ -16,7 +16,7 @@ from eva_gym.reach import goal_graspables, goal_unreachable
 from eva_gym.robot import TORSO_BODY, Drives, robot_info, arm_first_joint, grasp_site, hand_body, rpy_to_quat_wxyz
 from eva_gym.scenario import HANDS, Pose, Scenario, ScenarioError, load_scenario
 from eva_gym.scene import build_scene, new_model
-from eva_gym.tasks import TASKS
+from eva_gym.tasks import TASK_CLASSES
 from eva_gym.trackers import HandTracker, JointServoTracker
 
 CONTROL_MODES = ("hand_target", "joint_torque")
@@ -46,6 +46,17 @@ OBSERVATION_STRUCTURE = {
     "time_left": 1,
 }
 OBS_DIM = sum(OBSERVATION_STRUCTURE.values())
+
+
+def observation_slices(structure: dict) -> dict:
+    """An observation structure (name -> size, in order) as ``observation_structure`` gives it:
+    name -> slice of the observation vector."""
+    out, i = {}, 0
+    for k, n in structure.items():
+        out[k] = slice(i, i + n)
+        i += n
+    return out
+
 
 _DIVERGED_STATE = 1e6
 """A |qvel| (m/s or rad/s) or |qpos| (m) beyond this is physics gone wrong, not a motion."""
@@ -246,8 +257,8 @@ class EvaHandrailEnv(gym.Env):
             allowed = sorted(k for k in EvaHandrailEnv.__init__.__code__.co_varnames[1:
                              EvaHandrailEnv.__init__.__code__.co_argcount + EvaHandrailEnv.__init__.__code__.co_kwonlyargcount])
             raise TypeError(f"EvaHandrailEnv: unknown argument(s) {sorted(unknown)}; allowed: {', '.join(allowed)}")
-        if task not in TASKS:
-            raise ValueError(f"task: expected one of {list(TASKS)}, got {task!r}")
+        if task not in TASK_CLASSES:
+            raise ValueError(f"task: expected one of {list(TASK_CLASSES)}, got {task!r}")
         if control_mode not in CONTROL_MODES:
             raise ValueError(f"control_mode: expected one of {list(CONTROL_MODES)}, got {control_mode!r}")
         if render_mode is not None and render_mode not in RENDER_MODES:
@@ -270,7 +281,7 @@ class EvaHandrailEnv(gym.Env):
                 raise TypeError("tracker: expected an object with per_physics_step, reset(model, data, robot) and "
                                 "__call__(model, data, p_target_B, latched) (eva_gym.trackers.HandTracker)")
 
-        self.task = TASKS[task]()
+        self.task = TASK_CLASSES[task]()
         self.scenario: Scenario = self._check_task(load_scenario(self.task.default_scenario if scenario is None else scenario))
         self.scene = build_scene(self._scene_scenario(self.scenario))
         cams = [self.scene.model.camera(i).name for i in range(self.scene.model.ncam)]
@@ -338,11 +349,8 @@ class EvaHandrailEnv(gym.Env):
             self._drives.torque_loop(m)  # torques in data.ctrl, the envelope applied per physics step
         self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float64)
         self._action = np.zeros(self.action_space.shape[0])
-        self.observation_structure = {}
-        i = 0
-        for k, n in OBSERVATION_STRUCTURE.items():
-            self.observation_structure[k] = slice(i, i + n)
-            i += n
+        self.observation_structure = observation_slices(OBSERVATION_STRUCTURE)
+        self._obs_at = kernels.part_offsets(self.observation_structure, kernels.OBSERVE_PARTS)
 
         self.latch = GraspLatch(m, self.data, self.scenario, r)
         self._load_task(self.scenario)
@@ -672,7 +680,7 @@ class EvaHandrailEnv(gym.Env):
         self.latched[0], self.latched[1] = l0, l1
         t_left = 1.0 - d.time / self._duration
         scal = self._scal
-        kernels.observe(o, p, R, xquat, self._goal_pos, self._goal_quat, qvel, qpos_arm, qvel_arm, sites, xaxis,
+        kernels.observe(o, self._obs_at, p, R, xquat, self._goal_pos, self._goal_quat, qvel, qpos_arm, qvel_arm, sites, xaxis,
                         xanchor, self._arm_j0[0], self._arm_j0[1], self._rails, self._surf, self._surf_graspable,
                         shoulders, l0, l1, t_left if t_left >= 1e-9 else 0.0,  # float time: T reached
                         self._near_q, self.rail_dist_m, scal, self._rpy_now)

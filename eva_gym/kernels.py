@@ -162,10 +162,28 @@ def rotation_error(out, goal_quat, quat):
     out[0], out[1], out[2] = x * k, y * k, z * k
 
 
+OBSERVE_PARTS = ("torso_position_error_W", "torso_rotation_error", "torso_linear_velocity_W",
+                 "torso_angular_velocity_B", "joint_positions", "joint_velocities", "hand_positions_B",
+                 "hand_velocities_B", "latched", "nearest_rail_point_B", "hand_to_rail_B", "time_left")
+"""The observation parts :func:`observe` writes, in the order of its ``at`` argument."""
+CRAWL_PARTS = ("goal_position_B", "goal_yaw_B", "rail_map_B", "rail_map_mask")
+"""The parts :func:`crawl_extras` writes, in the order of its ``at`` argument."""
+
+
+def part_offsets(structure: dict, parts) -> np.ndarray:
+    """Where each of ``parts`` starts in an observation, from an ``observation_structure`` (name ->
+    slice): the ``at`` argument of :func:`observe` and :func:`crawl_extras`, so that the layout is
+    stated once (:data:`eva_gym.env.OBSERVATION_STRUCTURE`) and the kernels follow it. Passed as an
+    argument, not read as a global: numba freezes globals into its cached machine code, which would
+    not see a changed layout."""
+    return np.array([structure[k].start for k in parts], dtype=np.int64)
+
+
 @_jit
-def observe(o, p, R, quat, goal_pos, goal_quat, qvel, qpos_arm, qvel_arm, sites, xaxis, xanchor, j0, j1, rails,
+def observe(o, at, p, R, quat, goal_pos, goal_quat, qvel, qpos_arm, qvel_arm, sites, xaxis, xanchor, j0, j1, rails,
             surf, surf_on, shoulders, latched0, latched1, t_left, q_W, dist, scal, rpy):
-    """Fill the observation ``o`` (67,), see :data:`eva_gym.env.OBSERVATION_STRUCTURE`.
+    """Fill the observation ``o``, see :data:`eva_gym.env.OBSERVATION_STRUCTURE`; ``at``: where
+    each of :data:`OBSERVE_PARTS` starts (:func:`part_offsets`).
 
     ``p``, ``R``, ``quat``: torso position, rotation matrix (3, 3) and quaternion; ``goal_pos``,
     ``goal_quat`` the goal's; ``sites`` (2, 3) the grasp sites;
@@ -178,17 +196,20 @@ def observe(o, p, R, quat, goal_pos, goal_quat, qvel, qpos_arm, qvel_arm, sites,
     (``shoulders`` (2, 3)) to a graspable m); ``rpy`` the torso's roll, pitch, yaw
     (:func:`eva_gym.robot.matrix_to_rpy`). ``surf[6:9]`` = (h, slope_x, slope_y) of the surface.
     """
+    i_pos, i_rot, i_lin, i_ang, i_q, i_qd = at[0], at[1], at[2], at[3], at[4], at[5]
+    i_hand, i_hvel, i_lat, i_near, i_to, i_t = at[6], at[7], at[8], at[9], at[10], at[11]
     dp0, dp1, dp2 = p[0] - goal_pos[0], p[1] - goal_pos[1], p[2] - goal_pos[2]
-    o[0], o[1], o[2] = dp0, dp1, dp2
-    rotation_error(o[3:6], goal_quat, quat)
-    for k in range(6):
-        o[6 + k] = qvel[k]
+    o[i_pos], o[i_pos + 1], o[i_pos + 2] = dp0, dp1, dp2
+    rotation_error(o[i_rot:i_rot + 3], goal_quat, quat)
+    for k in range(3):
+        o[i_lin + k] = qvel[k]
+        o[i_ang + k] = qvel[3 + k]
     for k in range(14):
-        o[12 + k] = qpos_arm[k]
-        o[26 + k] = qvel_arm[k]
-    o[52] = 1.0 if latched0 else 0.0
-    o[53] = 1.0 if latched1 else 0.0
-    o[66] = t_left
+        o[i_q + k] = qpos_arm[k]
+        o[i_qd + k] = qvel_arm[k]
+    o[i_lat] = 1.0 if latched0 else 0.0
+    o[i_lat + 1] = 1.0 if latched1 else 0.0
+    o[i_t] = t_left
     ids, arcs = np.empty(2, np.int64), np.empty(2)
     nearest_points(sites, rails, surf, surf_on, q_W, dist, ids, arcs)
     for i in range(2):
@@ -206,12 +227,13 @@ def observe(o, p, R, quat, goal_pos, goal_quat, qvel, qpos_arm, qvel_arm, sites,
         for a in range(3):
             pb = _to_body(s0, s1, s2, R, a)
             qb = _to_body(r0, r1, r2, R, a)
-            o[40 + 3 * i + a] = pb
-            o[46 + 3 * i + a] = _to_body(v0, v1, v2, R, a)
-            o[54 + 3 * i + a] = qb
-            o[60 + 3 * i + a] = qb - pb
+            o[i_hand + 3 * i + a] = pb
+            o[i_hvel + 3 * i + a] = _to_body(v0, v1, v2, R, a)
+            o[i_near + 3 * i + a] = qb
+            o[i_to + 3 * i + a] = qb - pb
     scal[0] = math.sqrt(dp0 * dp0 + dp1 * dp1 + dp2 * dp2)
-    scal[1] = math.sqrt(o[3] * o[3] + o[4] * o[4] + o[5] * o[5])
+    r0, r1, r2 = o[i_rot], o[i_rot + 1], o[i_rot + 2]
+    scal[1] = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
     scal[2] = math.sqrt(qvel[0] * qvel[0] + qvel[1] * qvel[1] + qvel[2] * qvel[2])
     scal[3] = math.sqrt(qvel[3] * qvel[3] + qvel[4] * qvel[4] + qvel[5] * qvel[5])
     scal[4] = p[2] - (surf[6] + surf[7] * p[0] + surf[8] * p[1])
@@ -430,21 +452,22 @@ def dls_ik(e, R, sites, p, hand_xmat, xaxis, xanchor, j0, j1, w, lam2, p_target,
 
 
 @_jit
-def crawl_extras(o, i0, p, R, goal_pos, goal_quat, yaw_now, rails, k_max):
-    """EvaCrawl-v0's observation past the first 67 entries, written into ``o[i0:]``
-    (:data:`eva_gym.crawl.CRAWL_OBSERVATION_STRUCTURE`): the goal in the torso frame (3), cos and
+def crawl_extras(o, at, p, R, goal_pos, goal_quat, yaw_now, rails, k_max):
+    """EvaCrawl-v0's observation past the env's, written where ``at`` says each of
+    :data:`CRAWL_PARTS` starts (:func:`part_offsets` of
+    :data:`eva_gym.crawl.CRAWL_OBSERVATION_STRUCTURE`): the goal in the torso frame (3), cos and
     sin of the goal's yaw relative to the torso's (2), the ``k_max`` rail axes (``rails`` (n, 8),
     :func:`eva_gym.latch.graspable_arrays`) nearest to the torso origin ``p`` by segment distance,
     each as its endpoints in the torso frame (the one with the smaller torso-frame x first; 6 each,
     zeros past the last rail), then their mask (k_max)."""
+    i_goal, i_yaw, base, mbase = at[0], at[1], at[2], at[3]
     g0, g1, g2 = goal_pos[0] - p[0], goal_pos[1] - p[1], goal_pos[2] - p[2]
     for a in range(3):
-        o[i0 + a] = _to_body(g0, g1, g2, R, a)
+        o[i_goal + a] = _to_body(g0, g1, g2, R, a)
     w, x, y, z = goal_quat[0], goal_quat[1], goal_quat[2], goal_quat[3]
     rel = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)) - yaw_now
-    o[i0 + 3] = math.cos(rel)
-    o[i0 + 4] = math.sin(rel)
-    base, mbase = i0 + 5, i0 + 5 + 6 * k_max
+    o[i_yaw] = math.cos(rel)
+    o[i_yaw + 1] = math.sin(rel)
     for k in range(6 * k_max):
         o[base + k] = 0.0
     for k in range(k_max):

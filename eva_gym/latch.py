@@ -52,13 +52,10 @@ def nearest_graspable(scenario: Scenario, p_W) -> GraspPoint | None:
     p = np.asarray(p_W, dtype=float)
     best: GraspPoint | None = None
     for i, rail in enumerate(scenario.handrails):
-        a, b = rail.axis_W(scenario.surface)
-        ab = b - a
-        t = float(np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0))
-        q = a + t * ab
+        q, s = rail.project(scenario.surface, p)
         dist = float(np.linalg.norm(p - q))
         if best is None or dist < best.distance:
-            best = GraspPoint(i, q, dist, t * float(np.linalg.norm(ab)))
+            best = GraspPoint(i, q, dist, s)
     surf = scenario.surface
     if surf.graspable:
         n, base = surf.grasp_plane()

@@ -11,9 +11,12 @@ import gymnasium as gym
 
 ENTRY_POINT = "eva_gym.env:EvaHandrailEnv"
 
+ENV_SCENARIOS = {"EvaHandrail-v0": "along_rail", "EvaMultiHandrail-v0": "multi_rail"}
+"""The crawl ids of one built-in scenario each (the pose task), and that scenario: the one
+statement of which id runs which task (the expert, the demonstrations and the comparison read it)."""
+
 IDS = {
-    "EvaHandrail-v0": {"scenario": "along_rail", "task": "pose"},
-    "EvaMultiHandrail-v0": {"scenario": "multi_rail", "task": "pose"},
+    **{env_id: {"scenario": sc, "task": "pose"} for env_id, sc in ENV_SCENARIOS.items()},
     "EvaReach-v0": {"task": "reach"},
     "EvaCrawl-v0": {"level": 0},
 }

@@ -161,6 +161,11 @@ class RobotInfo:
         z = pose.z if pose.z is not None else self.nominal_torso_z(surface, x, y)
         return np.array([x, y, z])
 
+    def com_position_W(self, pose: Pose, surface: Surface) -> np.ndarray:
+        """The system CoM (Eq. 6's r) at a scenario pose with the arms nominal: torso origin plus
+        R(rpy) times :attr:`com_offset_B`, world, m."""
+        return self.torso_position_W(pose, surface) + rpy_to_matrix(pose.rpy) @ self.com_offset_B
+
 
 def robot_model() -> mujoco.MjModel:
     """A new MjModel of robot.xml alone, as shipped (its integrator, timestep and drives)."""
@@ -255,6 +260,16 @@ def quat_wxyz_to_rpy(q) -> np.ndarray:
 def wrap_angle(a: float) -> float:
     """An angle in [-pi, pi), rad."""
     return float((a + math.pi) % (2 * math.pi) - math.pi)
+
+
+def min_jerk(t, T):
+    """Min-jerk blend s^3 (10 - 15 s + 6 s^2), s = t / T clipped to [0, 1], and its first two
+    time derivatives (1/s, 1/s^2): the planner's seed from start to goal, the expert's replan
+    blend. t in s (float or array), T in s."""
+    s = np.clip(t / T, 0.0, 1.0)
+    return (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5,
+            (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / T,
+            (60 * s - 180 * s ** 2 + 120 * s ** 3) / T ** 2)
 
 
 def matrix_to_rpy(R) -> np.ndarray:

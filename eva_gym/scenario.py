@@ -188,6 +188,15 @@ class Handrail:
             pts.append(np.array([x, y, surface.height_at(x, y) + self.standoff]))
         return pts[0], pts[1]
 
+    def project(self, surface: Surface, p_W) -> tuple[np.ndarray, float]:
+        """The point of the rail's axis nearest to ``p_W`` (world, m) and its arc length from the
+        rail's start, m (:func:`eva_gym.latch.nearest_graspable`, a grasp's arc length in
+        :mod:`eva_gym.episodes`; :mod:`eva_gym.kernels` compiles the same formula)."""
+        a, b = self.axis_W(surface)
+        ab = b - a
+        t = float(np.clip(np.dot(np.asarray(p_W, dtype=float) - a, ab) / np.dot(ab, ab), 0.0, 1.0))
+        return a + t * ab, t * float(np.linalg.norm(ab))
+
     @staticmethod
     def from_dict(d: Any, where: str) -> "Handrail":
         d = _check_keys(d, where, ("start", "end"), ("standoff",))

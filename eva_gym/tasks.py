@@ -14,8 +14,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from eva_gym.registration import ENV_SCENARIOS
 from eva_gym.robot import robot_info
 from eva_gym.scenario import HANDS, Handrail, Pose, Scenario, load_scenario
+
+SUCCESS_POSITION_M = 0.03
+"""Pose task success: the torso within this of the goal position, m. The one statement of the
+crawls' 3 cm (the expert's, the suites' and the comparison's tolerances import it)."""
+SUCCESS_ANGLE_RAD = 0.05
+"""Pose task success: the torso's orientation within this of the goal's, rad (the env: the angle
+of R_goal^T R; the expert's scoring and the comparison: the final yaw error,
+:func:`eva_gym.episodes.yaw_error_rad`)."""
+SUCCESS_SPEED_MPS = 0.05
+SUCCESS_ANGULAR_SPEED_RADPS = 0.1
+"""Pose task success: the torso slower than these, m/s and rad/s."""
 
 ANGLE_TO_DISTANCE_M_PER_RAD = 0.3
 """Pose task: a radian of orientation error counts as this many metres in the goal distance."""
@@ -60,10 +72,11 @@ class PoseTask:
     """Reach the goal pose: within ``success_position_m`` and ``success_angle_rad``, slow, holding."""
 
     name = "pose"
-    default_scenario = "along_rail"
+    default_scenario = ENV_SCENARIOS["EvaHandrail-v0"]
 
-    def __init__(self, success_position_m: float = 0.03, success_angle_rad: float = 0.05,
-                 success_speed_mps: float = 0.05, success_angular_speed_radps: float = 0.1):
+    def __init__(self, success_position_m: float = SUCCESS_POSITION_M, success_angle_rad: float = SUCCESS_ANGLE_RAD,
+                 success_speed_mps: float = SUCCESS_SPEED_MPS,
+                 success_angular_speed_radps: float = SUCCESS_ANGULAR_SPEED_RADPS):
         self.success_position_m = success_position_m
         self.success_angle_rad = success_angle_rad
         self.success_speed_mps = success_speed_mps
@@ -110,4 +123,5 @@ class ReachTask:
         return bool((env.latched & self._free).any())
 
 
-TASKS = {"pose": PoseTask, "reach": ReachTask}
+TASK_CLASSES = {"pose": PoseTask, "reach": ReachTask}
+"""The env's ``task=`` argument: name -> task class."""

@@ -232,14 +232,14 @@ def test_plan_progress_counts_the_planners_builds_and_solves():
     assert not res.success and seen == []
 
 
-# ----------------------------------------------------------------------------- baselines.demos
+# ----------------------------------------------------------------------------- baselines.expert.demos
 def test_demos_cli_refuses_bad_input_and_never_replaces_a_dataset(tmp_path, capsys, monkeypatch):
-    import baselines.demos as demos
+    import baselines.expert.demos as demos
 
     root = tmp_path / "minari"
     earlier_output(tmp_path, "minari/eva/keep-v0/data", "main_data.hdf5", b"2 episodes")
     before = snapshot(tmp_path)
-    refused_subprocess("baselines.demos", ["--root", str(root), "--out", "eva/keep-v0", "--episodes", "1"], tmp_path,
+    refused_subprocess("baselines.expert.demos", ["--root", str(root), "--out", "eva/keep-v0", "--episodes", "1"], tmp_path,
                        "eva/keep-v0", "--overwrite")
     monkeypatch.setattr(demos, "make_env", tripwire)
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(root))
@@ -256,7 +256,7 @@ def test_demos_cli_refuses_bad_input_and_never_replaces_a_dataset(tmp_path, caps
 def test_collect_refuses_an_existing_dataset_and_an_interrupted_overwrite_keeps_it(tmp_path, monkeypatch):
     import minari
 
-    import baselines.demos as demos
+    import baselines.expert.demos as demos
 
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
     ds, _ = demos.collect("EvaReach-v0", 1, "eva/keep-v0", seed=0, quiet=True)
@@ -354,7 +354,7 @@ def test_override_values_are_checked_by_kind():
 
 # ----------------------------------------------------------------------------- train.compare
 def test_compare_cli_refuses_bad_input_and_keeps_an_earlier_report(tmp_path, capsys, monkeypatch):
-    import train.compare as compare
+    import train.compare.job as compare
 
     out = tmp_path / "cmp"
     earlier_output(tmp_path, "cmp/small", "report.md", b"the small one")

@@ -1,4 +1,5 @@
-"""Grasp-sequence extraction, comparison metrics, and a reduced `python -m train.compare` end to end."""
+"""Grasp-sequence extraction on the env, comparison metrics, and a reduced `python -m train.compare` end to end
+(matching and IoU on hand-made sequences: tests/test_episodes.py)."""
 from __future__ import annotations
 
 import json
@@ -11,9 +12,8 @@ import yaml
 
 import eva_gym  # noqa: F401
 from eva_gym.scenario import HANDS
-from train.grasps import GraspInterval, GraspSequence, rail_arc_length_m, sequence_from_infos, sequence_from_plan
-from train.metrics import (eq9_terms, effort_Nm2s, matched_grasp_distances, record_episode, rollout_metrics,
-                           sequence_iou, timeline_iou)
+from eva_gym.episodes import rail_arc_length_m
+from train.compare.scoring import eq9_terms, effort_Nm2s, record_episode, rollout_metrics
 
 # scripted EvaHandrail-v0 episode: per env step index, the grasp commands (left, right); both start held
 RELEASE_R, REGRASP_R, RELEASE_L, REGRASP_L, PULL, N_STEPS = 5, 15, 25, 35, 40, 45
@@ -48,7 +48,7 @@ def scripted():
 
 def test_extractor_returns_the_scripted_grasps(scripted):
     rec, dt = scripted
-    seq = rec.grasps
+    seq = rec.episode.sequence
     assert seq.duration_s == pytest.approx(N_STEPS * dt)
     for hand, (rel, reg) in {"left": (RELEASE_L, REGRASP_L), "right": (RELEASE_R, REGRASP_R)}.items():
         ivs = seq.intervals[hand]
@@ -78,40 +78,12 @@ def test_rollout_record_signals(scripted):
     assert rec.com_velocity_W.shape == (n, 3) and rec.f_contact_W["left"].shape == (n, 3)
     # a released hand carries no rail force
     assert np.all(rec.f_contact_W["right"][RELEASE_R + 1:REGRASP_R] == 0.0)
-    m = rollout_metrics(rec, reference=rec.grasps)
+    m = rollout_metrics(rec, reference=rec.episode.sequence)
     assert m["iou_left"] == 1.0 and m["iou_right"] == 1.0 and m["grasp_point_distance_m"] == 0.0
     assert m["left_support_s"] == pytest.approx((REGRASP_L - RELEASE_L) * dt)
     peak = max(np.linalg.norm(rec.f_contact_W[h], axis=1).max() for h in HANDS)
     assert m["peak_contact_force_N"] == peak > 0.0
     assert m["effort_Nm2s"] > 0.0
-
-
-def _seq(iv: dict, T: float) -> GraspSequence:
-    s = GraspSequence(duration_s=T)
-    for h, rows in iv.items():
-        for k, (t0, t1, p) in enumerate(rows):
-            s.intervals[h].append(GraspInterval(h, t0, t1, 0, np.array(p, float), 0.0, "start" if t0 == 0 else "grasp"))
-    return s
-
-
-def test_iou_and_matched_distances_by_hand():
-    # A: [0,2] and [3,5]; B: [0,1] and [3,6]; horizon 6: intersection 1 + 2, union 2 + 3 -> 0.6
-    assert timeline_iou([(0, 2), (3, 5)], [(0, 1), (3, 6)], 6.0) == pytest.approx(0.6)
-    # clipped to a 4 s horizon: intersection 1 + 1, union 2 + 1 -> 2/3
-    assert timeline_iou([(0, 2), (3, 5)], [(0, 1), (3, 6)], 4.0) == pytest.approx(2 / 3)
-    assert timeline_iou([(0, 1)], [(2, 3)], 3.0) == 0.0
-    assert timeline_iou([], [], 3.0) == 1.0
-    a = _seq({"left": [(0, 2, (0, 0, 0)), (3, 5, (0.3, 0, 0)), (6, 8, (0.6, 0, 0))],
-              "right": [(0, 4, (0, 1, 0)), (5, 8, (0.4, 1, 0))]}, 8.0)
-    b = _seq({"left": [(0, 1, (0, 0, 0)), (3, 6, (0.3, 0.04, 0))],
-              "right": [(0, 4, (0, 1, 0)), (5, 8, (0.4, 1, 0.03))]}, 7.0)
-    d, unmatched = matched_grasp_distances(a, b)
-    assert d["left"] == pytest.approx([0.04]) and d["right"] == pytest.approx([0.03])
-    assert unmatched == 1  # a's third left grasp (t = 6 < 7) has no partner
-    iou = sequence_iou(a, b)  # horizon 7
-    # A: [0,2],[3,5],[6,7]; B: [0,1],[3,6]: intersection 1 + 2, union [0,2] + [3,7] = 6
-    assert iou["left"] == pytest.approx(3 / 6)
-    assert iou["right"] == pytest.approx(1.0)
 
 
 def test_eq9_split_and_effort_on_constant_signals():
@@ -125,10 +97,10 @@ def test_eq9_split_and_effort_on_constant_signals():
 
 
 def test_plan_sequence_matches_schedule():
-    from baselines.rollout import load_plan
+    from baselines.expert.rollout import plan_sequence, solved_plan
 
-    plan = load_plan("along_rail")
-    seq = sequence_from_plan(plan)
+    plan = solved_plan("along_rail")
+    seq = plan_sequence(plan)
     sched = plan.grasp_schedule()
     for h in HANDS:
         assert [iv.t_start_s for iv in seq.intervals[h]] == [r["t_start_s"] for r in sched[h]]
@@ -138,7 +110,7 @@ def test_plan_sequence_matches_schedule():
 
 
 def test_compare_end_to_end_reduced(tmp_path):
-    from train.compare import main
+    from train.compare.job import main
 
     out = tmp_path / "cmp"
     rc = main(["--tasks", "EvaHandrail-v0", "--seeds", "0", "--timesteps", "sac=200", "ppo=200",
@@ -175,7 +147,7 @@ def test_compare_end_to_end_reduced(tmp_path):
 
 
 def test_compare_rejects_bad_arguments(capsys):
-    from train.compare import main
+    from train.compare.job import main
 
     assert main(["--tasks", "EvaReach-v0"]) == 2
     assert "--tasks" in capsys.readouterr().err
@@ -184,7 +156,7 @@ def test_compare_rejects_bad_arguments(capsys):
 
 
 def test_compare_quickstart_does_not_write_over_the_full_report():
-    from train.compare import parse_args
+    from train.compare.job import parse_args
 
     assert parse_args(["--budget", "full"]).out == Path("results/compare")
     assert parse_args([]).out == parse_args(["--budget", "small"]).out == Path("results/compare/small")
@@ -192,7 +164,7 @@ def test_compare_quickstart_does_not_write_over_the_full_report():
 
 
 def test_compare_ppo_bc_needs_a_dataset_and_trains_from_it(tmp_path, monkeypatch, capsys):
-    from train.compare import main
+    from train.compare.job import main
 
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
     assert main(["--tasks", "EvaHandrail-v0", "--algos", "ppo_bc", "--demos", "EvaHandrail-v0=eva/nothing-v0"]) == 2
@@ -203,7 +175,7 @@ def test_compare_ppo_bc_needs_a_dataset_and_trains_from_it(tmp_path, monkeypatch
     assert main(["--demos", "EvaReach-v0=eva/x-v0"]) == 2
     assert "not a task" in capsys.readouterr().err
 
-    from baselines.demos import collect
+    from baselines.expert.demos import collect
 
     collect("EvaHandrail-v0", 1, "eva/test-dart-v0", seed=0, action_noise=0.03)
     out = tmp_path / "cmp"

@@ -1,6 +1,5 @@
 """Dynamic consistency study (baselines.control.consistency): IK, Eq. 5 base rows against MuJoCo."""
 import json
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -16,12 +15,7 @@ SLICE_S = (0.0, 0.3)  # double support, then the left hand lifts off at ~0.12 s
 
 @pytest.fixture(scope="module")
 def plan():
-    if cs.DEFAULT_PLAN.exists():
-        return cs.load_plan()
-    from baselines.planner.solve import plan_scenario
-    res = plan_scenario(cs.SCENARIO)
-    assert res.success, res.reason
-    return res.plan
+    return cs.solve_plan()  # results/ is an output: never read back as a plan
 
 
 @pytest.fixture(scope="module")
@@ -143,7 +137,7 @@ def test_user_errors(plan, tmp_path):
     with pytest.raises(ValueError, match="t_range_s"):
         cs.run_study(plan, t_range_s=(0.2, 0.1))
     with pytest.raises(FileNotFoundError, match="plan"):
-        cs.load_plan(tmp_path / "missing.npz")
+        cs.read_plan(tmp_path / "missing.npz")
 
 
 def test_slice_warm_start_matches_full_walk(plan, robot, result):
@@ -160,4 +154,17 @@ def test_cli_writes_outputs(tmp_path):
         assert (tmp_path / f).stat().st_size > 10_000
     assert all(np.isfinite(list(s["linear"]["rms_difference"].values())))
     assert "RMS over the plan" in (tmp_path / "README.md").read_text()
-    assert Path(s["plan"]).name == "plan.npz"
+    assert s["plan"] == cs.SOLVED_HERE  # solved in process: results/ is not read
+
+
+def test_a_saved_plan_is_read_back(plan, tmp_path):
+    plan.save(tmp_path / "plan")
+    back = cs.read_plan(tmp_path / "plan.npz")
+    assert back.scenario.name == cs.SCENARIO
+    np.testing.assert_array_equal(back.X, plan.X)
+    with pytest.raises(ValueError, match="scenario"):
+        from baselines.planner.solve import plan_scenario
+
+        other = plan_scenario("along_rail")
+        other.plan.save(tmp_path / "other")
+        cs.read_plan(tmp_path / "other.npz")

@@ -9,7 +9,7 @@ def dataset(tmp_path_factory, monkeypatch_module=None):
     root = tmp_path_factory.mktemp("minari")
     old = os.environ.get("MINARI_DATASETS_PATH")
     os.environ["MINARI_DATASETS_PATH"] = str(root)
-    from baselines.demos import collect
+    from baselines.expert.demos import collect
     ds, succ = collect("EvaHandrail-v0", 2, "eva/test-handrail-expert-v0", seed=3)
     yield ds, succ
     if old is None:
@@ -19,7 +19,7 @@ def dataset(tmp_path_factory, monkeypatch_module=None):
 
 
 def test_roundtrip(dataset):
-    from baselines.demos import load_demos
+    from baselines.expert.demos import load_demos
     ds, succ = dataset
     back = load_demos("eva/test-handrail-expert-v0")
     assert back.total_episodes == 2
@@ -35,7 +35,7 @@ def test_roundtrip(dataset):
 
 
 def test_replay_reproduces_observations(dataset):
-    from baselines.demos import load_demos
+    from baselines.expert.demos import load_demos
     back = load_demos("eva/test-handrail-expert-v0")
     env = back.recover_environment()
     assert type(env).__name__ == "StartKick"  # the spec recreates the wrapper too
@@ -52,7 +52,7 @@ def test_replay_reproduces_observations(dataset):
 
 
 def test_bad_arguments():
-    from baselines.demos import collect, make_env
+    from baselines.expert.demos import collect, make_env
     with pytest.raises(ValueError, match="env"):
         make_env("CartPole-v1")
     with pytest.raises(ValueError, match="episodes"):
@@ -77,7 +77,7 @@ class _Spy:
 def test_action_noise_perturbs_only_the_continuous_entries_and_is_seeded():
     import gymnasium as gym
 
-    from baselines.perturb import ActionNoise
+    from baselines.expert.perturb import ActionNoise
 
     def run(seed, sigma=0.05):
         inner = gym.make("EvaHandrail-v0")
@@ -111,7 +111,7 @@ def test_dart_dataset_records_clean_actions_and_replays(tmp_path, monkeypatch):
     """With action noise the dataset holds the expert's clean actions, and its recovered env
     (StartKick + ActionNoise, from the spec) replays them to the same observations."""
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
-    from baselines.demos import collect, load_demos
+    from baselines.expert.demos import collect, load_demos
 
     ds, _ = collect("EvaHandrail-v0", 1, "eva/test-dart-v0", seed=4, action_noise=0.05)
     back = load_demos("eva/test-dart-v0")

@@ -3,13 +3,14 @@ import numpy as np
 import pytest
 
 from baselines.expert import ExpertParams, PlanExpert
-from baselines.perturb import StartKick, TorsoPush
-from baselines.rollout import GRASP_POINT_TOL_M, POSITION_TOL_M, YAW_TOL_RAD, load_plan, rollout
+from baselines.expert.perturb import StartKick, TorsoPush
+from baselines.expert.rollout import GRASP_POINT_TOL_M, rollout, solved_plan
+from eva_gym.tasks import SUCCESS_ANGLE_RAD, SUCCESS_POSITION_M
 
 
 @pytest.fixture(scope="module")
 def plans():
-    return {name: load_plan(name) for name in ("along_rail", "multi_rail")}
+    return {name: solved_plan(name) for name in ("along_rail", "multi_rail")}
 
 
 @pytest.mark.parametrize("env_id,scenario", [("EvaHandrail-v0", "along_rail"), ("EvaMultiHandrail-v0", "multi_rail")])
@@ -17,8 +18,8 @@ def test_expert_executes_plan(plans, env_id, scenario):
     res = rollout(env_id, seed=0, plan=plans[scenario])
     m = res.metrics
     assert m["failure"] is None
-    assert m["final_error_m"] <= POSITION_TOL_M
-    assert m["final_yaw_error_rad"] <= YAW_TOL_RAD
+    assert m["final_error_m"] <= SUCCESS_POSITION_M
+    assert m["final_yaw_error_rad"] <= SUCCESS_ANGLE_RAD
     assert m["slips"] == 0 and m["missed_grasps"] == 0
     assert m["max_grasp_point_error_m"] <= GRASP_POINT_TOL_M
     assert m["success"]
@@ -110,7 +111,7 @@ def test_success_rate_20_seeds(env_id, floor):
 @pytest.mark.slow
 def test_push_replanning_helps():
     from benchmarks.expert import SEED0
-    from baselines.rollout import expert_params
+    from baselines.expert.rollout import expert_params
     seeds = range(SEED0, SEED0 + 10)
     env_id = "EvaMultiHandrail-v0"
     with_rp = [rollout(env_id, s, wrappers=(StartKick, TorsoPush)).metrics["success"] for s in seeds]
@@ -125,8 +126,8 @@ def test_planner_replan_from_the_executed_state():
     # new plan (issue 6). The kick is small enough for the warm start (see replanning.py).
     import gymnasium as gym
 
-    from baselines.replanning import PlannerReplanner, measured_holds
-    from baselines.rollout import expert_params, planner_result
+    from baselines.expert.replanning import PlannerReplanner, measured_holds
+    from baselines.expert.rollout import expert_params, planner_result
 
     res = planner_result("along_rail")
     env = gym.make("EvaHandrail-v0")
@@ -240,7 +241,7 @@ def test_expert_with_the_papers_controllers_reaches_the_goal(plans):
 
 # ---------------------------------------------------------------- any task (issue 21, item 6)
 def test_expert_settings_depend_on_the_task_not_its_name():
-    from baselines.rollout import expert_params
+    from baselines.expert.rollout import expert_params
     from eva_gym.scenario import load_scenario
 
     sc = load_scenario("along_rail")
@@ -255,7 +256,7 @@ def test_renamed_scenario_runs_like_the_original(plans):
     # a task the expert has never seen by name (a renamed copy of along_rail, planned in process by
     # plan_for) is carried out exactly as the built-in: nothing is keyed by the scenario's name
     import gymnasium as gym
-    from baselines.rollout import plan_for
+    from baselines.expert.rollout import plan_for
     from eva_gym.scenario import load_scenario
 
     renamed = load_scenario("along_rail").replace(name="unseen_task_7")
@@ -273,7 +274,7 @@ def test_renamed_scenario_runs_like_the_original(plans):
 
 def test_plan_failure_is_reported_not_raised():
     # T = 1 s is shorter than the swings N = 4 needs: the planner refuses, rollout reports it
-    from baselines.rollout import plan_for
+    from baselines.expert.rollout import plan_for
     from eva_gym.scenario import load_scenario
 
     short = load_scenario("along_rail").replace(name="too_short", duration=1.0)
@@ -283,12 +284,11 @@ def test_plan_failure_is_reported_not_raised():
     assert "too short" in m["plan_failure_reason"]
     assert m["time_s"] == 0.0 and m["final_error_m"] > 0.5  # nothing ran: the goal is 0.6 m away
     with pytest.raises(RuntimeError, match="too_short"):
-        from baselines.rollout import load_plan
-        load_plan(short)
+        solved_plan(short)
 
 
 def test_failure_classes():
-    from baselines.rollout import FAILURE_CLASSES, failure_class
+    from baselines.expert.rollout import FAILURE_CLASSES, failure_class
 
     ok = {"success": True, "plan_ok": True, "slips": 0, "failure": None, "missed_grasps": 0,
           "max_grasp_point_error_m": 0.01, "final_error_m": 0.01, "final_yaw_error_rad": 0.01}

@@ -1,4 +1,4 @@
-"""Labelling on Ray (baselines.labelling, baselines.demos --env EvaCrawl-v0): records, resume, lost workers."""
+"""Labelling on Ray (baselines.expert.labelling, baselines.expert.demos --env EvaCrawl-v0): records, resume, lost workers."""
 import json
 import os
 import sys
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from baselines import labelling
+from baselines.expert import labelling
 from eva_gym import Scenario
 from eva_gym.generator import generate
 
@@ -90,9 +90,9 @@ def test_buffers_make_a_minari_dataset(tmp_path, monkeypatch):
 
 
 def test_demos_collects_a_crawl_dataset_that_records_its_tasks(tmp_path, monkeypatch):
-    # baselines.demos' EvaCrawl-v0 path end to end, in process (workers=0); seed 0's task was
+    # baselines.expert.demos' EvaCrawl-v0 path end to end, in process (workers=0); seed 0's task was
     # planned by test_one_real_episode_records_its_task in this process (plan_for caches it)
-    from baselines.demos import collect
+    from baselines.expert.demos import collect
 
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
     ds, succ = collect("EvaCrawl-v0", 1, "eva/crawl-test-v0", seed=0, workers=0, quiet=True)

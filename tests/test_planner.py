@@ -301,10 +301,13 @@ def test_segment_function_jacobian_matches_finite_differences():
     # exact Jacobian against central differences at a random point.
     import casadi as ca
 
+    from baselines.planner import families as FAM
     from baselines.planner.formulation import _segment_function
 
     rb = robot_info()
-    f = _segment_function(rb.total_mass_kg, rb.inertia_nominal_B, (1, 1, 0), (1, 1, 1), 2, 1e-3, 0.1)
+    costs = [FAM.Eq9Cost(force_weights=(1, 1, 0), velocity_weights=(1, 1, 1)), FAM.ForceRegularization(weight=1e-3),
+             FAM.AngularMomentumCost(weight=0.1)]
+    f = _segment_function(rb.total_mass_kg, rb.inertia_nominal_B, 2, costs)
     rng = np.random.default_rng(0)
     args = [rng.normal(scale=0.3, size=f.size_in(i)) for i in range(f.n_in())]
     args[6] = np.array([[0.4]])          # h, s

@@ -114,7 +114,7 @@ def reach_demos(tmp_path_factory):
 
     import minari
 
-    from baselines.demos import collect
+    from baselines.expert.demos import collect
 
     path = tmp_path_factory.mktemp("minari")
     old = os.environ.get("MINARI_DATASETS_PATH")
@@ -133,7 +133,7 @@ def reach_demos(tmp_path_factory):
 def test_demos_can_keep_only_the_successful_episodes(tmp_path, monkeypatch):
     import minari
 
-    from baselines.demos import collect
+    from baselines.expert.demos import collect
     from train.demos import load_transitions
 
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))

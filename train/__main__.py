@@ -12,14 +12,14 @@ from __future__ import annotations
 import sys
 
 from eva_gym import cli
-from train.config import ALGOS, ConfigError, parse_override
+from train.config import ALGORITHMS, ConfigError, parse_override
 
 PROG = "python -m train"
 
 
 def parse_args(argv=None):
     p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    p.add_argument("--algo", required=True, choices=ALGOS)
+    p.add_argument("--algo", required=True, choices=ALGORITHMS)
     p.add_argument("--env", required=True, help="e.g. EvaReach-v0, EvaHandrail-v0, EvaMultiHandrail-v0")
     p.add_argument("--timesteps", type=cli.integer(1), default=None, help="env steps (default: n_timesteps of the YAML)")
     p.add_argument("--seed", type=cli.integer(0), default=0)

@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-ALGOS = ("sac", "ppo")
+ALGORITHMS = ("sac", "ppo")
 
 # Keys this project's trainer understands beside the algorithm's own constructor arguments.
 RUNNER_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
@@ -107,8 +107,8 @@ def check_values(cfg: dict, where: str, overrides: dict | None = None) -> dict:
 
 
 def hyperparams_path(algo: str) -> Path:
-    if algo not in ALGOS:
-        raise ConfigError(f"algo: expected one of {list(ALGOS)}, got {algo!r}")
+    if algo not in ALGORITHMS:
+        raise ConfigError(f"algo: expected one of {list(ALGORITHMS)}, got {algo!r}")
     return Path(str(resources.files("train") / "hyperparams" / f"{algo}.yml"))
 
 
@@ -153,9 +153,9 @@ def demo_hyperparams(algo: str, env_id: str, path: Path | None = None) -> dict:
     A file of its own: rl-zoo3 reads ``{algo}.yml`` and would pass these keys to the algorithm."""
     path = Path(path or resources.files("train") / "hyperparams" / "demos.yml")
     table = yaml.safe_load(path.read_text()) or {}
-    unknown = sorted(set(table) - set(ALGOS))
+    unknown = sorted(set(table) - set(ALGORITHMS))
     if unknown:
-        raise ConfigError(f"{path.name}: unknown algorithm(s) {unknown}; allowed: {', '.join(ALGOS)}")
+        raise ConfigError(f"{path.name}: unknown algorithm(s) {unknown}; allowed: {', '.join(ALGORITHMS)}")
     return dict((table.get(algo) or {}).get(env_id) or {})
 
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import yaml
 
-from baselines.perturb import START_KICK
+from baselines.expert.perturb import START_KICK
 from eva_gym import cli
 
 PROG = "python -m train.curves"

@@ -35,7 +35,7 @@ def parse_args(argv=None):
 @cli.command(PROG)
 def main(argv=None) -> int:
     args = parse_args(argv)
-    from baselines.perturb import START_KICK
+    from baselines.expert.perturb import START_KICK
 
     kick = None
     if args.start_kick is not None:

@@ -22,8 +22,8 @@ import yaml
 
 import eva_gym  # noqa: F401
 from eva_gym.cli import atomic_dir
-from train.config import ALGO_KEYS, ALGOS, ConfigError, policy_kwargs, resolve
-from train.evaluation import EVAL_SEED_BASE, run_episodes, sb3_policy, summarize
+from train.config import ALGO_KEYS, ALGORITHMS, ConfigError, policy_kwargs, resolve
+from train.policy_eval import EVAL_SEED_BASE, run_episodes, sb3_policy, summarize
 
 
 @dataclass
@@ -85,8 +85,8 @@ def train(spec: RunSpec) -> Path:
     ``spec.overwrite`` (else FileExistsError, before training)."""
     import torch
 
-    if spec.algo not in ALGOS:
-        raise ConfigError(f"algo: expected one of {list(ALGOS)}, got {spec.algo!r}")
+    if spec.algo not in ALGORITHMS:
+        raise ConfigError(f"algo: expected one of {list(ALGORITHMS)}, got {spec.algo!r}")
     if spec.env_id not in gym.registry:
         ids = sorted(k for k in gym.registry if k.startswith("Eva"))
         raise ConfigError(f"env: unknown id {spec.env_id!r}; eva_gym ids: {', '.join(ids)}")
@@ -262,7 +262,7 @@ def evaluation_file(run_dir: Path, start_kick=None) -> Path:
 def evaluate_run(run_dir: Path, episodes: int = 20, video: bool = False, seed_base: int = EVAL_SEED_BASE + 500_000,
                  start_kick: tuple[float, float] | None = None) -> dict:
     """Evaluate a saved run on fresh seeds; writes evaluation.json (evaluation_kicked.json with
-    ``start_kick``, see :func:`train.evaluation.run_episodes`) and a video on request into the run."""
+    ``start_kick``, see :func:`train.policy_eval.run_episodes`) and a video on request into the run."""
     model, vecnorm, cfg = load_run(run_dir)
     seeds = [seed_base + i for i in range(episodes)]
     eps = run_episodes(sb3_policy(model, vecnorm), cfg["env_id"], seeds, cfg.get("env_kwargs", {}),

@@ -1,6 +1,6 @@
 """Dynamic consistency of the planner's model (paper Sec. V.A.1, Fig. 4 a).
 
-    python -m baselines.control.consistency [--out results/controllers/consistency]
+    python -m baselines.control.consistency [--out results/controllers/consistency] [--plan FILE.npz]
 
 The planner (Eq. 6) treats the robot as one rigid body of mass m and constant inertia M_I about
 its CoM r: m r_ddot = sum f_i, and Euler's equation with M_I. Here the same motion is put through
@@ -9,7 +9,8 @@ two models are compared.
 
 Method (our choices, the paper does not spell them out)
 -------------------------------------------------------
-1. Sample the plan (``results/planner/consistency/plan.npz``, :meth:`Plan.load`) at ``rate_hz``
+1. Sample the plan (the ``consistency`` scenario solved in process, :func:`solve_plan`, or a saved
+   one, ``--plan``, :func:`read_plan`) at ``rate_hz``
    (1 kHz): r, v, Euler angles and rates, L, hand points p_i and forces f_i (world).
 2. Planned torso pose: the planner's r is the system CoM at the nominal arm pose, a point fixed in
    the torso (``RobotInfo.com_offset_B`` from the torso origin O, as the planner's Eq. 13 box uses
@@ -54,12 +55,23 @@ from eva_gym.robot import RobotInfo, grasp_site, matrix_to_rpy, robot_info, rpy_
 from eva_gym.scenario import HANDS
 
 SCENARIO = "consistency"
-DEFAULT_PLAN = Path("results/planner/consistency/plan.npz")
+SOLVED_HERE = f"solved in process (baselines.planner.plan_scenario({SCENARIO!r}))"
+"""Where the study's plan comes from by default (results/ is an output, never read back as a plan)."""
 AXES = ("x", "y", "z")
 
 
-def load_plan(path: str | Path = DEFAULT_PLAN) -> Plan:
-    """The solved ``consistency`` plan (npz + json), with a clear error when it is missing."""
+def solve_plan() -> Plan:
+    """The ``consistency`` scenario's plan, solved now (RuntimeError when the planner fails)."""
+    from baselines.planner.solve import plan_scenario
+
+    res = plan_scenario(SCENARIO)
+    if not res.success:
+        raise RuntimeError(f"planner failed on {SCENARIO}: {res.reason}")
+    return res.plan
+
+
+def read_plan(path: str | Path) -> Plan:
+    """A saved ``consistency`` plan (npz + json, :meth:`Plan.save`), with a clear error when it is missing."""
     path = Path(path)
     if not path.with_suffix(".npz").exists() or not path.with_suffix(".json").exists():
         raise FileNotFoundError(f"plan: {path.with_suffix('.npz')} (+ .json) not found; "
@@ -451,8 +463,9 @@ def plot(result: ConsistencyResult, out: Path) -> list[str]:
     return files
 
 
-def write_outputs(result: ConsistencyResult, out: Path, plan_path: Path, command: str) -> dict:
-    """summary.json, README.md and the figures under out; returns the summary."""
+def write_outputs(result: ConsistencyResult, out: Path, plan_path: "Path | str", command: str) -> dict:
+    """summary.json, README.md and the figures under out (``plan_path``: the plan's file, or how it
+    was made); returns the summary."""
     out.mkdir(parents=True, exist_ok=True)
     files = plot(result, out)
     rms = result.rms()
@@ -562,13 +575,15 @@ def main(argv=None) -> None:
     """CLI: run the study on the solved plan and write results."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="results/controllers/consistency", type=Path)
-    ap.add_argument("--plan", default=DEFAULT_PLAN, type=Path, help="solved consistency plan (.npz + .json)")
+    ap.add_argument("--plan", default=None, type=Path,
+                    help="a saved consistency plan (.npz + .json); default: solve it in process")
     ap.add_argument("--rate", default=1000.0, type=float, help="sampling rate, Hz")
     args = ap.parse_args(argv)
-    plan = load_plan(args.plan)
+    plan = solve_plan() if args.plan is None else read_plan(args.plan)
     res = run_study(plan, rate_hz=args.rate, progress=True)
-    cmd = "python -m baselines.control.consistency" + ("" if args.out == Path("results/controllers/consistency") else f" --out {args.out}")
-    s = write_outputs(res, args.out, args.plan, cmd)
+    cmd = ("python -m baselines.control.consistency" + ("" if args.out == Path("results/controllers/consistency") else f" --out {args.out}")
+           + ("" if args.plan is None else f" --plan {args.plan}"))
+    s = write_outputs(res, args.out, SOLVED_HERE if args.plan is None else args.plan, cmd)
     for key in ("linear", "angular"):
         d = s[key]
         print(f"{key}: RMS difference " + ", ".join(f"{a} {d['rms_difference'][a]:.4g}" for a in AXES)

@@ -115,6 +115,11 @@ def box_residual(th, r_com_W, p_hand_W, com_offset_B, p_bar_B, lib=ca):
     return ca.mtimes(R.T, p_hand_W - r_com_W) + com_offset_B - p_bar_B
 
 
-def clearance(scenario: Scenario, r_com_W, lib=ca):
-    """Eq. 20's left side: CoM height above the surface, m."""
-    return r_com_W[2] - scenario.surface.height_at(r_com_W[0], r_com_W[1])
+def clearance(scenario: Scenario, r_com_W, with_height: bool = True):
+    """Eq. 20's left side: the CoM's height above the surface, r_z - h_w(r_x, r_y), m (numpy,
+    rows of a (3, n) array, or CasADi). ``with_height=False``: above the surface plane moved to
+    height 0, r_z - slope . (r_x, r_y) (the NLP puts the height in the bound)."""
+    s = scenario.surface
+    if with_height:
+        return r_com_W[2] - s.height_at(r_com_W[0], r_com_W[1])
+    return r_com_W[2] - s.slope[0] * r_com_W[0] - s.slope[1] * r_com_W[1]

@@ -11,11 +11,6 @@ import numpy as np
 GAUSS_S = (0.5 - 0.5 * np.sqrt(3.0 / 5.0), 0.5, 0.5 + 0.5 * np.sqrt(3.0 / 5.0))
 GAUSS_W = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
 
-SWING_LIFT_WEIGHT = 1.0
-"""Weight on |lift|^2 (m^2): the lift only has to clear the rail, so the cost picks the
-smallest lift the bounds allow instead of leaving a flat direction for IPOPT."""
-
-
 def weighted_square(vec, weights):
     """sum_k w_k vec_k^2 (numpy or CasADi)."""
     return sum(float(w) * vec[k] * vec[k] for k, w in enumerate(weights) if w != 0.0)

@@ -1,16 +1,38 @@
-"""One NLP for one discrete choice (first swinging hand, graspable per grasp): variables,
-constraints and costs composed as in TOWR, solved by IPOPT with MUMPS.
+"""One NLP for one discrete choice (first swinging hand, graspable per grasp): variables, and
+constraint and cost families composed from a list that is data, as in TOWR; solved by IPOPT
+with MUMPS.
 
-Choice of formulation (see DESIGN.md, "What is already known about the planner"): a merged event
-timeline of both hands (double support, swing of one hand, double support, ...), each interval a
-duration variable cut into a fixed number of polynomial segments, so every time in the NLP is a
-linear function of the durations and nothing branches on time. See
-:mod:`baselines.planner.variables` for the polynomials. Eq. 6 is exact for the CoM and the
-angular momentum (closed-form integrals of the force polynomials); the attitude is collocated
-(Hermite-Simpson) at ceil(h / sample_dt_s) points per segment, where Eq. 13 (box) and Eq. 20
-(safety distance) are imposed too. Forces are limited on their Bezier control points, so the
-friction pyramid holds for every t. The NLP is written in CasADi MX with one mapped SX segment
-function and expanded to SX for IPOPT with the exact Hessian.
+Choice of formulation: a merged event timeline of both hands (double support, swing of one
+hand, double support, ...), each interval a duration variable cut into a fixed number of
+polynomial segments, so every time in the NLP is a linear function of the durations and nothing
+branches on time. See :mod:`baselines.planner.variables` for the polynomials. Eq. 6 is exact for
+the CoM and the angular momentum (closed-form integrals of the force polynomials); the attitude
+is collocated (Hermite-Simpson) over ceil(h / sample_dt_s) sample intervals per segment, where
+Eq. 13 (box) and Eq. 20 (safety distance) are imposed too. Forces are limited on their Bezier
+control points, so the friction pyramid holds for every t. The NLP is written in CasADi MX with
+one mapped SX segment function and expanded to SX for IPOPT with the exact Hessian.
+
+Composition (:mod:`baselines.planner.families`, one class per family, each with its equation,
+units, parameters and its value and Jacobian on its own). :class:`Formulation` builds the model
+first: the variables with their seeds and no bounds (durations dT, CoM state X = (r, v, L) at the
+nodes, attitude TH at the samples, force nodes F and rates D, grasp points on their graspables,
+swing lifts, lifted momentum LS and midpoint attitude TM), the hand positions and the mapped
+segment function. Then every family named in ``PlannerParameters.constraints`` adds its rows or
+variable bounds, in that order (default, and the order of the rows of g):
+
+- ``boundary``: start and goal at rest (Table 1; bounds);
+- ``grasp_on_graspable``: a grasp stays on its rail (Eq. 15; bounds);
+- ``no_force_in_swing``: no force off a graspable (Eq. 19; bounds);
+- ``swing``: swing speed, a flight-spanning swing's duration, the lift height (rows, lift bounds);
+- ``durations``: the intervals sum to T (Eq. 7; a row) within their bounds (Eq. 8);
+- ``dynamics``: Eq. 6 and the attitude collocation, per segment;
+- ``workspace_box``: Eq. 13 at the samples and their midpoints;
+- ``safety_distance``: Eq. 20; ``rail_clearance``: the torso's lower face over the rails;
+- ``force_limits``: Eq. 18's pyramid (or the grip box) on the force control points;
+
+and every family in ``PlannerParameters.costs`` adds its objective terms, summed in order:
+``eq9`` (Eq. 9), ``force_regularization``, ``angular_momentum`` (integrated in the segment
+function, as one sum), ``swing_lift`` and ``force_rate``.
 
 Speed (see results/planner/README.md for the numbers):
 - lifting: the angular momentum at every half sample and the attitude at every sample midpoint
@@ -24,9 +46,10 @@ Speed (see results/planner/README.md for the numbers):
 - IPOPT's adaptive barrier (LOQO oracle) and MUMPS with AMD ordering: see PlannerParameters.
 
 Limits of this formulation (by design, documented):
-- swings never overlap (no flight phase) and alternate between hands; the event order is the
-  discrete choice, not an NLP variable. A task that needs a flight (e.g. surface with N = 2:
-  one step per hand over 0.6 m) is out of reach;
+- swings alternate between hands and, in the default 'alternate' event order, never overlap (no
+  flight phase); the event order is the discrete choice, not an NLP variable. A task that needs
+  a flight (e.g. surface with N = 2: one step per hand over 0.6 m) is out of reach (the
+  'overlap' order is implemented but off: PlannerParameters.event_orders);
 - the last phase of each hand is a grasp (Eq. 7 ends with a swing; we end holding, so the robot
   is held at rest at the goal); each hand holds N grasps, the first one where it starts, and
   both hands must start holding;
@@ -44,15 +67,15 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from eva_gym.robot import RobotInfo, rpy_to_matrix
+from eva_gym.robot import RobotInfo, min_jerk, rpy_to_matrix
 from eva_gym.scenario import Scenario
 from eva_gym.reach import start_holds
-from eva_gym.scene import torso_floor_z
 
 from . import constraints as C
-from .costs import GAUSS_S, GAUSS_W, SWING_LIFT_WEIGHT, eq9_integrand
+from . import families
+from .costs import GAUSS_S, GAUSS_W
 from .parameters import HSL_SOLVERS, PlannerParameters
-from .variables import HANDS, Timeline, euler_rates, rot_matrix, swing_shape, torso_linear_at
+from .variables import HANDS, Timeline, euler_rates, hermite_eval, rot_matrix, swing_shape, torso_linear_at
 
 
 @dataclass
@@ -69,14 +92,6 @@ class Candidate:
 
     def describe(self) -> str:
         return f"{self.event_order} first={self.first_hand} " + " ".join(f"{h}={list(self.rails[h])}" for h in HANDS)
-
-
-def min_jerk(t, T):
-    """Min-jerk blend and its first two time derivatives on [0, T]."""
-    s = np.clip(t / T, 0.0, 1.0)
-    return (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5,
-            (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / T,
-            (60 * s - 180 * s ** 2 + 120 * s ** 3) / T ** 2)
 
 
 @dataclass
@@ -180,11 +195,12 @@ class _Nlp:
         self._n += n
         return v
 
-    def set_x0(self, name, values):
-        """Replace the initial guess of variable ``name`` (flat, in its layout)."""
-        i = self._index[name]
-        self.x0[i] = np.asarray(values, float).ravel().copy()
-        assert self.x0[i].shape == self.lbx[i].shape, name
+    def bound(self, name, idx, lb, ub) -> ca.MX:
+        """Set the bounds of entries ``idx`` of variable ``name`` (flat, in its layout); returns
+        those entries (the bounded expression)."""
+        i, idx = self._index[name], np.asarray(idx, int)
+        self.lbx[i][idx], self.ubx[i][idx] = lb, ub
+        return self.x[i][idx.tolist()]
 
     def con(self, name, expr, lb, ub):
         expr = ca.vec(ca.MX(expr)) if not isinstance(expr, ca.MX) else ca.vec(expr)
@@ -226,8 +242,9 @@ def _sparse(a) -> ca.DM:
     return ca.sparsify(ca.DM(np.asarray(a, float)))
 
 
-def _segment_function(mass: float, M: np.ndarray, wf, wv, substeps: int, f_reg: float, l_reg: float) -> ca.Function:
-    """Eq. 6 over one sub-segment and its Eq. 9 cost.
+def _segment_function(mass: float, M: np.ndarray, substeps: int, costs) -> ca.Function:
+    """Eq. 6 over one sub-segment and its costs (:class:`~baselines.planner.families.SegmentCost`
+    families, in order: the Gauss integrands summed at each Gauss point, then the Simpson terms).
 
     Linear part: closed form (exact). Rotational part as angular momentum about the CoM,
     L' = sum (p_i - r) x f_i, integrated exactly by 5-point Gauss quadrature (the integrand is a
@@ -235,7 +252,7 @@ def _segment_function(mass: float, M: np.ndarray, wf, wv, substeps: int, f_reg: 
     Hermite-Simpson step per sample interval, each between its own theta variables (no nested
     stages, so the exact Hessian stays cheap). Contact flags c (2) switch each hand's force on or off.
     """
-    from .variables import hermite_weights, momentum_basis
+    from .variables import momentum_basis
 
     x0, x1 = ca.SX.sym("x0", 9), ca.SX.sym("x1", 9)      # (r, v, L) at the segment's ends
     fl, fr = ca.SX.sym("fl", 12), ca.SX.sym("fr", 12)   # (F0, D0, F1, D1) per hand
@@ -248,8 +265,7 @@ def _segment_function(mass: float, M: np.ndarray, wf, wv, substeps: int, f_reg: 
     hands = [(fl, pl, c[0]), (fr, pr, c[1])]
 
     def force(fv, s):
-        w = hermite_weights(s)
-        return w[0] * fv[0:3] + w[1] * h * fv[3:6] + w[2] * fv[6:9] + w[3] * h * fv[9:12]
+        return hermite_eval(fv[0:3], fv[3:6], fv[6:9], fv[9:12], h, s)
 
     def linear(s):
         fs = [ci * fv for fv, _, ci in hands]
@@ -288,8 +304,8 @@ def _segment_function(mass: float, M: np.ndarray, wf, wv, substeps: int, f_reg: 
         defects.append(LS[:, k] - momentum((k + 1) / n_half))
     r_sub, mid = [], []
     hs = h / substeps
-    # Hermite-Simpson collocation of the attitude between consecutive sample boundaries
-    # (4th order like RK4, but no nested stages: a much smaller exact Hessian).
+    # Hermite-Simpson collocation of the attitude between consecutive sample boundaries (4th
+    # order, and no nested stages as an RK4 step would have: a much smaller exact Hessian).
     g_col = [thdot(TH[:, i], Lpt[2 * i]) for i in range(substeps + 1)]
     for i in range(substeps):
         s1 = (i + 1) / substeps
@@ -303,185 +319,174 @@ def _segment_function(mass: float, M: np.ndarray, wf, wv, substeps: int, f_reg: 
         if i < substeps - 1:
             r_sub.append(linear(s1)[0])
     J = 0
-    for s, wq in zip(GAUSS_S, GAUSS_W):
-        _, vs = linear(s)
-        fs = [ci * force(fv, s) for fv, _, ci in hands]
-        J = J + h * wq * (eq9_integrand(fs, vs, wf, wv) + f_reg * sum(ca.sumsqr(f) for f in fs))
-    # |L|^2 regulariser by Simpson's rule on the lifted points (a regulariser: exactness is moot).
-    for i in range(substeps):
-        J = J + l_reg * hs / 6 * (ca.sumsqr(Lpt[2 * i]) + 4 * ca.sumsqr(Lpt[2 * i + 1]) + ca.sumsqr(Lpt[2 * i + 2]))
+    gauss = [fam for fam in costs if fam.quadrature == "gauss"]
+    if gauss:
+        for s, wq in zip(GAUSS_S, GAUSS_W):
+            _, vs = linear(s)
+            fs = [ci * force(fv, s) for fv, _, ci in hands]
+            acc = gauss[0].integrand(fs, vs)
+            for fam in gauss[1:]:
+                acc = acc + fam.integrand(fs, vs)
+            J = J + h * wq * acc
+    for fam in costs:
+        if fam.quadrature == "simpson":
+            for i in range(substeps):
+                J = J + fam.simpson(hs, Lpt[2 * i], Lpt[2 * i + 1], Lpt[2 * i + 2])
     r_sub = ca.horzcat(*r_sub) if r_sub else ca.SX(3, 0)
     return ca.Function("segment", [x0, x1, fl, fr, pl, pr, h, c, TH, LS, TM],
-                       [ca.vertcat(*defects), J, r_sub, ca.horzcat(*mid)])
-
-
-def _box_function(com_offset_B, p_bar_B) -> ca.Function:
-    th, r, p = ca.SX.sym("th", 3), ca.SX.sym("r", 3), ca.SX.sym("p", 3)
-    return ca.Function("box", [th, r, p], [C.box_residual(th, r, p, com_offset_B, p_bar_B)])
+                       [ca.vertcat(*defects), ca.SX(J), r_sub, ca.horzcat(*mid)])
 
 
 class Formulation:
-    """Builds the NLP of one candidate; :meth:`solve` runs IPOPT and returns a Solution."""
+    """Builds the NLP of one candidate from its families; :meth:`solve` runs IPOPT and returns a
+    Solution.
+
+    The model (variables with their seeds, hand positions, the mapped segment function and the
+    samples) is built first; then each family of ``prm.constraints`` and ``prm.costs``, in order,
+    adds its rows, bounds or objective terms (:mod:`baselines.planner.families`)."""
 
     def __init__(self, scenario: Scenario, robot: RobotInfo, prm: PlannerParameters,
                  cand: Candidate, grasp_sites: dict):
         t_build = time.perf_counter()
         self.sc, self.robot, self.prm, self.cand = scenario, robot, prm, cand
         self.sites = grasp_sites
-        T, N = scenario.duration, scenario.grasps_per_hand
-        self.tl = tl = Timeline.build(N, cand.first_hand, prm.segments_per_interval, cand.event_order)
-        self.bnd = bnd = Boundary.of(scenario, robot)
-        m = robot.total_mass_kg
-        eps = robot.workspace_half_extent_m
-        nlp = self.nlp = _Nlp()
-        n_seg, n_nodes = tl.n_segments, tl.n_segments + 1
+        self.tl = tl = Timeline.build(scenario.grasps_per_hand, cand.first_hand, prm.segments_per_interval,
+                                      cand.event_order)
+        self.bnd = Boundary.of(scenario, robot)
+        self.nlp = _Nlp()
+        self.n_seg = tl.n_segments
         segs = list(tl.segments())
-        seg_k = np.array([k for _, k, _ in segs])
-        seg_m = np.array([mm for _, _, mm in segs])
-        seg_n = np.array([tl.intervals[k].n_sub for k in seg_k])
+        self.seg_k = np.array([k for _, k, _ in segs])
+        self.seg_m = np.array([mm for _, _, mm in segs])
+        self.seg_n = np.array([tl.intervals[k].n_sub for k in self.seg_k])
+        self.contact = {h: np.array([tl.in_contact(k, h) for k in self.seg_k], dtype=float) for h in HANDS}
+        self.constraints = families.make(prm.constraints, families.CONSTRAINTS, self)
+        self.costs = families.make(prm.costs, families.COSTS, self)
+        self._variables()
+        self._segments()
+        self._cost_terms, self._segment_cost_added = [], False
+        for fam in self.constraints + self.costs:
+            fam.build(self)
+        J = self._cost_terms[0] if self._cost_terms else ca.MX(0.0)
+        for t in self._cost_terms[1:]:
+            J = J + t
+        self.J = J
+        self.build_time_s = time.perf_counter() - t_build
 
-        # ---------------------------------------------------------------- seeds
+    # ------------------------------------------------------------------ the model
+    def _variables(self):
+        """Every variable with its seed (a min-jerk torso from start to goal, at rest at both
+        ends; the forces that carry it), unbounded: the constraint families set the bounds."""
+        sc, prm, tl, bnd, nlp = self.sc, self.prm, self.tl, self.bnd, self.nlp
+        T, m, inf = sc.duration, self.robot.total_mass_kg, np.inf
+        n_nodes, seg_k, seg_n = self.n_seg + 1, self.seg_k, self.seg_n
         dT0 = seed_durations(tl, T, prm)
         t_nodes0 = np.concatenate([[0.0], np.cumsum(dT0[seg_k] / seg_n)])
         b, bd, bdd = min_jerk(t_nodes0, T)
         dr, dth = bnd.rg_W - bnd.r0_W, bnd.thg - bnd.th0
-        r_seed = bnd.r0_W[None] + b[:, None] * dr[None]
         a_seed = bdd[:, None] * dr[None]
-        X0 = np.hstack([r_seed, bd[:, None] * dr[None], np.zeros((n_nodes, 3))])
-
-        # ---------------------------------------------------------------- variables
-        kinds = [iv.kind for iv in tl.intervals]
-        n_sub = np.array([iv.n_sub for iv in tl.intervals])
-        single = {k0 for _, _, k0, k1 in tl.swings() if k0 == k1}
-        lb_dT = np.array([prm.swing_min_s if k in single else prm.double_support_min_s for k in range(len(kinds))])
-        h0 = dT0 / n_sub
-        substeps = max(2, int(np.ceil(h0.max() / prm.sample_dt_s - 1e-9)))
-        self.substeps = substeps
-        ub_dT = np.minimum(np.array([prm.swing_max_s if kd == "swing" else T for kd in kinds]),
-                           n_sub * substeps * 2.0 * prm.sample_dt_s)
-        dT = nlp.var("dT", tl.n_intervals, lb_dT, np.maximum(ub_dT, lb_dT), dT0)
-        lbX = np.full((n_nodes, 9), -np.inf)
-        ubX = np.full((n_nodes, 9), np.inf)
-        for node, r in ((0, bnd.r0_W), (n_nodes - 1, bnd.rg_W)):
-            fixed = np.concatenate([r, np.zeros(6)])
-            lbX[node], ubX[node], X0[node] = fixed, fixed, fixed  # at rest at both ends (bounds: IPOPT drops them)
-        X = ca.reshape(nlp.var("X", 9 * n_nodes, lbX.ravel(), ubX.ravel(), X0.ravel()), 9, n_nodes)
-        n_th = n_seg * substeps + 1
+        X0 = np.hstack([bnd.r0_W[None] + b[:, None] * dr[None], bd[:, None] * dr[None], np.zeros((n_nodes, 3))])
+        X0[0], X0[-1] = np.concatenate([bnd.r0_W, np.zeros(6)]), np.concatenate([bnd.rg_W, np.zeros(6)])
+        # Samples per segment: ceil(initial segment duration / sample_dt_s), at least 2.
+        h0 = dT0 / np.array([iv.n_sub for iv in tl.intervals])
+        self.substeps = substeps = max(2, int(np.ceil(h0.max() / prm.sample_dt_s - 1e-9)))
+        self.dT = nlp.var("dT", tl.n_intervals, -inf, inf, dT0)
+        self.X = ca.reshape(nlp.var("X", 9 * n_nodes, -inf, inf, X0.ravel()), 9, n_nodes)
+        n_th = self.n_seg * substeps + 1
         t_th0 = np.interp(np.arange(n_th) / substeps, np.arange(n_nodes), t_nodes0)
-        b_th = min_jerk(t_th0, T)[0]
-        TH0 = bnd.th0[None] + b_th[:, None] * dth[None]
-        lbT, ubT = np.full((n_th, 3), -np.inf), np.full((n_th, 3), np.inf)
-        lbT[0], ubT[0], lbT[-1], ubT[-1] = bnd.th0, bnd.th0, bnd.thg, bnd.thg
-        TH = ca.reshape(nlp.var("TH", 3 * n_th, lbT.ravel(), ubT.ravel(), TH0.ravel()), 3, n_th)
-        self.TH = TH
+        TH0 = bnd.th0[None] + min_jerk(t_th0, T)[0][:, None] * dth[None]
+        self.TH = ca.reshape(nlp.var("TH", 3 * n_th, -inf, inf, TH0.ravel()), 3, n_th)
 
         self.F, self.D, self.free = {}, {}, {}
-        contact = {h: np.array([tl.in_contact(k, h) for k in seg_k], dtype=float) for h in HANDS}
-        n_contact = np.concatenate([contact["left"] + contact["right"], [2.0]])
+        n_contact = np.concatenate([self.contact["left"] + self.contact["right"], [2.0]])
         for h in HANDS:
             free = tl.node_force_free(h, prm.force_zero_at_transitions)
             f_seed = (m * a_seed / np.maximum(n_contact, 1)[:, None]) * free[:, None]
-            bound = (np.where(free[:, None], np.inf, 0.0) * np.ones((1, 3))).ravel()
-            self.F[h] = ca.reshape(nlp.var(f"F_{h}", 3 * n_nodes, -bound, bound, f_seed.ravel()), 3, n_nodes)
-            self.D[h] = ca.reshape(nlp.var(f"D_{h}", 3 * n_nodes, -bound, bound, 0.0), 3, n_nodes)
+            self.F[h] = ca.reshape(nlp.var(f"F_{h}", 3 * n_nodes, -inf, inf, f_seed.ravel()), 3, n_nodes)
+            self.D[h] = ca.reshape(nlp.var(f"D_{h}", 3 * n_nodes, -inf, inf, 0.0), 3, n_nodes)
             self.free[h] = free
 
         # Grasp points: grasp 0 is fixed where the hand starts; the others slide on their graspable.
         self.P = {h: [] for h in HANDS}
         for h in HANDS:
-            for j, gid in enumerate(cand.rails[h]):
-                g = grasp_sites[gid]
+            for j, gid in enumerate(self.cand.rails[h]):
+                g = self.sites[gid]
                 if j == 0:
                     self.P[h].append(nlp.par(f"p_start_{h}", bnd.p_start_W[h]))
                     continue
-                seed = cand.seed_points[h][j]
+                seed = self.cand.seed_points[h][j]
                 if g.is_rail:
-                    s0, _ = g.project(seed, prm.rail_end_margin_m)
-                    lo, hi = prm.rail_end_margin_m, max(prm.rail_end_margin_m, g.length_m - prm.rail_end_margin_m)
-                    sv = nlp.var(f"s_{h}_{j}", 1, lo, hi, s0)
+                    sv = nlp.var(f"s_{h}_{j}", 1, -inf, inf, g.project(seed, prm.rail_end_margin_m)[0])
                     a_p = nlp.par(f"rail_a_{h}_{j}", g.a_W)
                     ax_p = nlp.par(f"rail_axis_{h}_{j}", g.axis_W)
                     self.P[h].append(a_p + sv * ax_p)
                 else:
-                    sv = nlp.var(f"xy_{h}_{j}", 2, -np.inf, np.inf, seed[:2])
-                    self.P[h].append(C.surface_point(scenario, sv))
-        Pmat = {h: ca.horzcat(*self.P[h]) for h in HANDS}
+                    sv = nlp.var(f"xy_{h}_{j}", 2, -inf, inf, seed[:2])
+                    self.P[h].append(C.surface_point(sc, sv))
+        self.Pmat = {h: ca.horzcat(*self.P[h]) for h in HANDS}
 
-        n_W = scenario.surface.normal_at()
-        swings = tl.swings()
-        self.lift = {}
-        lift_col = {}
-        for q, (hand, gfrom, k0, k1) in enumerate(swings):
-            lv = nlp.var(f"lift_{k0}", 3, -prm.swing_lift_max_m, prm.swing_lift_max_m,
-                         n_W * 0.5 * (prm.swing_lift_min_m + prm.swing_lift_max_m))
-            self.lift[k0] = lv
-            lift_col[k0] = q
-            dur = ca.sum1(dT[k0:k1 + 1])
-            step = self.P[hand][gfrom + 1] - self.P[hand][gfrom]
-            nlp.con("swing_speed", ca.sumsqr(step) - (prm.swing_speed_max_mps * dur / 1.5) ** 2, -np.inf, 0.0)
-            if k1 > k0:
-                nlp.con("swing_duration", dur, prm.swing_min_s, prm.swing_max_s)
-        Lmat = ca.horzcat(*[self.lift[k0] for _, _, k0, _ in swings]) if swings else ca.MX.zeros(3, 1)
-        if swings:
-            nlp.con("swing_lift", ca.mtimes(ca.DM(n_W).T, Lmat), prm.swing_lift_min_m, prm.swing_lift_max_m)
+        n_W = sc.surface.normal_at()
+        self.swings = swings = tl.swings()
+        self.lift, self.lift_col = {}, {}
+        for q, (_, _, k0, _) in enumerate(swings):
+            self.lift[k0] = nlp.var(f"lift_{k0}", 3, -inf, inf, n_W * 0.5 * (prm.swing_lift_min_m + prm.swing_lift_max_m))
+            self.lift_col[k0] = q
+        self.Lmat = ca.horzcat(*[self.lift[k0] for _, _, k0, _ in swings]) if swings else ca.MX.zeros(3, 1)
 
-        # ---------------------------------------------------------------- hand positions
-        def hand_pos(h, ks, s_int):
-            """Hand positions at samples (interval k, fraction s of it): a linear map of the grasp
-            points and lifts where the swing is one interval; a smooth function of the durations
-            where a swing spans several (the 'overlap' order's flights)."""
-            n = len(ks)
-            Wg, Wl = np.zeros((N, n)), np.zeros((max(1, len(swings)), n))
-            extra_cols, extra = [], []
-            for i, (k, s) in enumerate(zip(ks, s_int)):
-                gi = tl.intervals[k].grasp_index[h]
-                if tl.in_contact(k, h):
-                    Wg[gi, i] = 1.0
-                    continue
-                k0, k1 = tl.swing_of(k, h)
-                if k0 == k1:
-                    wa, wl = swing_shape(s)
-                    Wg[gi, i], Wg[gi + 1, i] = 1.0 - wa, wa
-                    Wl[lift_col[k0], i] = wl
-                    continue
-                sv = (ca.sum1(dT[k0:k]) + s * dT[k]) / ca.sum1(dT[k0:k1 + 1]) if k > k0 else s * dT[k] / ca.sum1(dT[k0:k1 + 1])
-                wa, wl = 3 * sv ** 2 - 2 * sv ** 3, 16 * sv ** 2 * (1 - sv) ** 2
-                pa, pb = self.P[h][gi], self.P[h][gi + 1]
-                extra.append(pa + (pb - pa) * wa + wl * self.lift[k0])
-                extra_cols.append(i)
-            out = ca.mtimes(Pmat[h], _sparse(Wg)) + ca.mtimes(Lmat, _sparse(Wl))
-            if extra:
-                E = np.zeros((len(extra), n))
-                E[np.arange(len(extra)), extra_cols] = 1.0
-                out = out + ca.mtimes(ca.horzcat(*extra), _sparse(E))
-            return out
-
-        # ---------------------------------------------------------------- timing
-        nlp.con("duration", ca.sum1(dT), T, T)
-        Ssel = np.zeros((n_seg, tl.n_intervals))
-        Ssel[np.arange(n_seg), seg_k] = 1.0 / seg_n
-        hseg = ca.mtimes(_sparse(Ssel), dT).T          # 1 x n_seg
-        self.seg_h = hseg
-
-        # ---------------------------------------------------------------- dynamics (Eq. 6) + cost (Eq. 9)
-        seg_fun = _segment_function(m, robot.inertia_nominal_B, scenario.weights.force, scenario.weights.torso_velocity,
-                                    substeps, prm.force_regularization_weight,
-                                    prm.angular_momentum_weight)
-        fpack = {h: ca.vertcat(self.F[h][:, :-1], self.D[h][:, :-1], self.F[h][:, 1:], self.D[h][:, 1:]) for h in HANDS}
-        pseg = {h: hand_pos(h, seg_k, (seg_m + 0.5) / seg_n) for h in HANDS}   # contact hands: their grasp point
-        cflags = ca.DM(np.vstack([contact["left"], contact["right"]]))
-        fmap = seg_fun.map(n_seg)
-        TH_seg = ca.horzcat(*[TH[:, j * substeps:(j + 1) * substeps + 1] for j in range(n_seg)])
-        n_ls = 2 * substeps - 1
-        LS = nlp.var("LS", 3 * n_ls * n_seg, -np.inf, np.inf, 0.0)
+        Ssel = np.zeros((self.n_seg, tl.n_intervals))
+        Ssel[np.arange(self.n_seg), seg_k] = 1.0 / seg_n
+        self.seg_h = ca.mtimes(_sparse(Ssel), self.dT).T          # 1 x n_seg, s
+        self.n_ls = 2 * substeps - 1
+        self.LS = nlp.var("LS", 3 * self.n_ls * self.n_seg, -inf, inf, 0.0)
         TM0 = 0.5 * (TH0[:-1] + TH0[1:])
-        TM = ca.reshape(nlp.var("TM", 3 * n_seg * substeps, -np.inf, np.inf, TM0.ravel()), 3, n_seg * substeps)
-        defect, Jseg, r_sub, mid = fmap(X[:, :-1], X[:, 1:], fpack["left"], fpack["right"],
-                                   pseg["left"], pseg["right"], hseg, cflags, TH_seg, ca.reshape(LS, 3, n_ls * n_seg), TM)
-        nlp.con("dyn", defect, 0.0, 0.0)
+        self.TM = ca.reshape(nlp.var("TM", 3 * self.n_seg * substeps, -inf, inf, TM0.ravel()), 3, self.n_seg * substeps)
 
-        # ---------------------------------------------------------------- kinematics (Eq. 13, 20)
-        # Attitude samples: every node and every interior RK4 boundary (TH's columns, in order).
+    def hand_positions(self, h, ks, s_int):
+        """Hand positions at samples (interval k, fraction s of it): a linear map of the grasp
+        points and lifts where the swing is one interval; a smooth function of the durations
+        where a swing spans several (the 'overlap' order's flights)."""
+        tl, dT, N = self.tl, self.dT, self.sc.grasps_per_hand
+        n = len(ks)
+        Wg, Wl = np.zeros((N, n)), np.zeros((max(1, len(self.swings)), n))
+        extra_cols, extra = [], []
+        for i, (k, s) in enumerate(zip(ks, s_int)):
+            gi = tl.intervals[k].grasp_index[h]
+            if tl.in_contact(k, h):
+                Wg[gi, i] = 1.0
+                continue
+            k0, k1 = tl.swing_of(k, h)
+            if k0 == k1:
+                wa, wl = swing_shape(s)
+                Wg[gi, i], Wg[gi + 1, i] = 1.0 - wa, wa
+                Wl[self.lift_col[k0], i] = wl
+                continue
+            sv = (ca.sum1(dT[k0:k]) + s * dT[k]) / ca.sum1(dT[k0:k1 + 1]) if k > k0 else s * dT[k] / ca.sum1(dT[k0:k1 + 1])
+            wa, wl = 3 * sv ** 2 - 2 * sv ** 3, 16 * sv ** 2 * (1 - sv) ** 2
+            pa, pb = self.P[h][gi], self.P[h][gi + 1]
+            extra.append(pa + (pb - pa) * wa + wl * self.lift[k0])
+            extra_cols.append(i)
+        out = ca.mtimes(self.Pmat[h], _sparse(Wg)) + ca.mtimes(self.Lmat, _sparse(Wl))
+        if extra:
+            E = np.zeros((len(extra), n))
+            E[np.arange(len(extra)), extra_cols] = 1.0
+            out = out + ca.mtimes(ca.horzcat(*extra), _sparse(E))
+        return out
+
+    def _segments(self):
+        """The segment function mapped over the segments (Eq. 6's defects, the segment costs, the
+        CoM inside the segments), and the samples where the kinematic families are imposed."""
+        n_seg, substeps, seg_k, seg_m, seg_n = self.n_seg, self.substeps, self.seg_k, self.seg_m, self.seg_n
+        rb = self.robot
+        seg_fun = _segment_function(rb.total_mass_kg, rb.inertia_nominal_B, substeps,
+                                    [c for c in self.costs if isinstance(c, families.SegmentCost)])
+        fpack = {h: ca.vertcat(self.F[h][:, :-1], self.D[h][:, :-1], self.F[h][:, 1:], self.D[h][:, 1:]) for h in HANDS}
+        pseg = {h: self.hand_positions(h, seg_k, (seg_m + 0.5) / seg_n) for h in HANDS}   # contact hands: their grasp point
+        cflags = ca.DM(np.vstack([self.contact["left"], self.contact["right"]]))
+        TH_seg = ca.horzcat(*[self.TH[:, j * substeps:(j + 1) * substeps + 1] for j in range(n_seg)])
+        self.segment_args = (self.X[:, :-1], self.X[:, 1:], fpack["left"], fpack["right"], pseg["left"], pseg["right"],
+                             self.seg_h, cflags, TH_seg, ca.reshape(self.LS, 3, self.n_ls * n_seg), self.TM)
+        self.defects, self.seg_cost, r_sub, self.r_midpoints = seg_fun.map(n_seg)(*self.segment_args)
+        # Attitude samples: every node and every interior sample boundary (TH's columns, in order).
         th_seg = np.concatenate([np.repeat(np.arange(n_seg), substeps), [n_seg - 1]])
         th_s = np.concatenate([np.tile(np.arange(substeps) / substeps, n_seg), [1.0]])
         is_node = np.concatenate([np.tile(np.arange(substeps) == 0, n_seg), [True]])
@@ -489,63 +494,35 @@ class Formulation:
         sub_cols = np.nonzero(~is_node)[0].tolist()
         # r at the attitude samples: nodes from X, interior points from the segment function.
         order = np.argsort(np.concatenate([node_cols, sub_cols]), kind="stable")
-        r_cat = ca.horzcat(X[0:3, :], r_sub) if len(sub_cols) else X[0:3, :]
-        r_all = r_cat[:, order.tolist()]
-        for h in HANDS:
-            box = _box_function(robot.com_offset_B, robot.p_bar_B[h])
-            p_all = hand_pos(h, seg_k[th_seg], (seg_m[th_seg] + th_s) / seg_n[th_seg])
-            res = box.map(n_th)(TH, r_all, p_all)
-            nlp.con(f"box_{h}", res, np.tile(-eps + prm.box_margin_m, n_th), np.tile(eps - prm.box_margin_m, n_th))
-            # Eq. 13 also at every sample interval's midpoint (the paper checks the box every
-            # 0.05 s, twice the dynamics rate): the Hermite-Simpson midpoint attitude and the
-            # exact CoM there are outputs of the segment function.
-            n_mid = n_seg * substeps
-            mid_seg = np.repeat(np.arange(n_seg), substeps)
-            mid_s = np.tile((np.arange(substeps) + 0.5) / substeps, n_seg)
-            p_mid = hand_pos(h, seg_k[mid_seg], (seg_m[mid_seg] + mid_s) / seg_n[mid_seg])
-            res = box.map(n_mid)(TM, mid, p_mid)
-            nlp.con(f"box_mid_{h}", res, np.tile(-eps + prm.box_margin_m, n_mid), np.tile(eps - prm.box_margin_m, n_mid))
-        sf = scenario.surface
-        # the height h is in the bound, not the expression: tasks on surfaces of other heights share a solver
-        clear = r_all[2, :] - sf.slope[0] * r_all[0, :] - sf.slope[1] * r_all[1, :]
-        nlp.con("safety_distance", clear, sf.height + robot.safety_distance_m + prm.safety_margin_m, np.inf)
-        # rails under the torso's path: its lower face clears them (eva_gym.scene.torso_floor_z,
-        # on the torso origin o = r - R c; with the attitude near level, o_z = r_z - c_z)
-        # always present (a -inf bound when no rail runs under the path): the task's rails change
-        # a bound, not the NLP's structure, so its solver is shared
-        nlp.con("rail_clearance", r_all[2, :], torso_floor_z(scenario, robot) + float(robot.com_offset_B[2]), np.inf)
+        r_cat = ca.horzcat(self.X[0:3, :], r_sub) if len(sub_cols) else self.X[0:3, :]
+        self.r_samples = r_cat[:, order.tolist()]
+        self.samples = (seg_k[th_seg], (seg_m[th_seg] + th_s) / seg_n[th_seg])
+        # Every sample interval's midpoint: the lifted attitude TM and the exact CoM there.
+        mid_seg = np.repeat(np.arange(n_seg), substeps)
+        mid_s = np.tile((np.arange(substeps) + 0.5) / substeps, n_seg)
+        self.midpoints = (seg_k[mid_seg], (seg_m[mid_seg] + mid_s) / seg_n[mid_seg])
 
-        # ---------------------------------------------------------------- force limits (Eq. 18)
-        if prm.contact_model != "none":
-            for h in HANDS:
-                P1 = self.F[h][:, :-1] + ca.repmat(hseg, 3, 1) * self.D[h][:, :-1] / 3
-                P2 = self.F[h][:, 1:] - ca.repmat(hseg, 3, 1) * self.D[h][:, 1:] / 3
-                gidx = np.array([tl.intervals[k].grasp_index[h] for k in seg_k])
-                for j, gid in enumerate(cand.rails[h]):
-                    cols = np.nonzero((contact[h] > 0) & (gidx == j))[0]
-                    if len(cols) == 0:
-                        continue
-                    A, bb = C.force_limit_rows(prm.contact_model, prm.mu, robot.grip_force_limit_N,
-                                               C.contact_frame(scenario, grasp_sites[gid]))
-                    nodes = sorted({int(n) for n in np.concatenate([cols, cols + 1]) if self.free[h][n]})
-                    pts = ca.horzcat(P1[:, cols.tolist()], P2[:, cols.tolist()])
-                    if nodes:
-                        pts = ca.horzcat(pts, self.F[h][:, nodes])
-                    if A.shape[0]:
-                        A = nlp.par(f"force_rows_{h}_{j}", A)
-                    g = ca.mtimes(A, pts)
-                    nlp.con(f"force_limit_{h}", g, -np.inf, np.tile(bb[:, None], (1, g.shape[1])).ravel(order="F"))
+    # ------------------------------------------------------------------ for the families
+    def add_cost(self, term) -> None:
+        """Append a term to the objective (the cost families, in their order)."""
+        self._cost_terms.append(term)
 
-        # ---------------------------------------------------------------- cost
-        J = ca.sum2(Jseg)
-        for lv in self.lift.values():
-            J = J + SWING_LIFT_WEIGHT * ca.sumsqr(lv)
-        if prm.force_rate_weight > 0:
-            for h in HANDS:
-                J = J + prm.force_rate_weight * ca.sum1(ca.sum2(ca.repmat(hseg, 3, 1) * self.D[h][:, :-1] ** 2))
-        self.J, self.X, self.dT = J, X, dT
-        self.n_seg, self.n_ls, self.n_dyn_rows = n_seg, n_ls, defect.shape[0]
-        self.build_time_s = time.perf_counter() - t_build
+    def add_segment_costs(self) -> None:
+        """Append the segment costs' sum over the segments, once (every SegmentCost is in it)."""
+        if not self._segment_cost_added:
+            self._segment_cost_added = True
+            self.add_cost(ca.sum2(self.seg_cost))
+
+    def family(self, name: str):
+        """The constraint or cost family of that name in this NLP."""
+        for fam in self.constraints + self.costs:
+            if fam.name == name:
+                return fam
+        raise KeyError(f"no family {name!r} in this NLP; it has {[f.name for f in self.constraints + self.costs]}")
+
+    def point(self):
+        """The flat initial guess and parameter vector."""
+        return np.concatenate(self.nlp.x0), (np.concatenate(self.nlp.p_val) if self.nlp.p_val else np.zeros(0))
 
     def structure_key(self) -> str:
         """Everything the NLP's symbolic structure depends on. Scenario data that only changes

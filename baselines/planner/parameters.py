@@ -27,15 +27,26 @@ class PlannerParameterError(ValueError):
 class PlannerParameters:
     """Formulation and solver settings of :func:`baselines.planner.solve.plan_scenario`."""
 
+    constraints: tuple = ("boundary", "grasp_on_graspable", "no_force_in_swing", "swing", "durations", "dynamics",
+                          "workspace_box", "safety_distance", "rail_clearance", "force_limits")
+    """The NLP's constraint families, in the order they are built (their rows of g in that order):
+    names of :data:`baselines.planner.families.CONSTRAINTS`, whose docstrings give each one's
+    equation and units. The list is data, as TOWR's ``Parameters::constraints_``: leaving a family
+    out drops its rows (or leaves its variables unbounded)."""
+    costs: tuple = ("eq9", "force_regularization", "angular_momentum", "swing_lift", "force_rate")
+    """The NLP's cost families, summed in this order: names of
+    :data:`baselines.planner.families.COSTS` (the segment costs, eq9, force_regularization and
+    angular_momentum, enter as one sum at the first of them)."""
     segments_per_interval: int = 2
     """Polynomial pieces (cubic force Hermite segments) per event interval. The paper uses three
     cubics per phase; a hand's phase here spans one to three intervals, so 2 gives 2-6 pieces."""
     sample_dt_s: float = 0.1
     """Target spacing of the dynamics and constraint samples (the paper checks every 0.1 s). Each
-    segment is integrated with ceil(initial segment duration / sample_dt_s) RK4 steps (at least
-    2), and Eq. 13 and Eq. 20 are imposed at every step boundary. A segment may stretch to twice
-    its initial sample spacing, no more: longer segments let the optimizer hide torque between
-    RK4 stages, which the dense 1 ms re-integration then exposes as attitude drift."""
+    segment's attitude is collocated by Hermite-Simpson over ceil(initial segment duration /
+    sample_dt_s) sample intervals (at least 2); Eq. 13 is imposed at every sample boundary and
+    midpoint, Eq. 20 at every boundary. A segment may stretch to twice its initial sample
+    spacing, no more: longer sample intervals let the optimizer hide torque between collocation
+    points, which the dense 1 ms re-integration then exposes as attitude drift."""
     force_rate_weight: float = 1e-3
     """Weight on the integral of |df/dt|^2 (N^2/s), added to Eq. 9 as a regulariser: it removes
     the flat directions in the force rates (fewer IPOPT iterations) and keeps the force smooth
@@ -65,7 +76,7 @@ class PlannerParameters:
     phases overlap freely; a small floor keeps the sub-segments from degenerating)."""
     swing_min_s: float = 0.25
     """Floor on a swing's duration. With free durations and nothing else costing a swing,
-    swings collapse to their bound (DESIGN.md), so the real bound is swing_speed_max_mps."""
+    swings collapse to their bound, so the real bound is swing_speed_max_mps."""
     swing_speed_max_mps: float = 0.6
     """What an arm can do: the swing's peak hand speed (1.5 |p_b - p_a| / dT for the smooth
     step) is at most this, so a long swing takes proportionally longer."""
@@ -79,6 +90,10 @@ class PlannerParameters:
     """Minimum height of the swing's mid-point above the straight chord (clears the rail)."""
     swing_lift_max_m: float = 0.08
     """Maximum lift, and the bound on the lateral bulge of a swing."""
+    swing_lift_weight: float = 1.0
+    """Weight on |lift|^2 (m^2) per swing (the swing_lift cost family): the lift only has to clear
+    the rail, so the cost picks the smallest lift the bounds allow instead of leaving a flat
+    direction for IPOPT."""
     rail_end_margin_m: float = 0.03
     """Grasp points stay this far from a rail's ends."""
     box_margin_m: float = 0.01
@@ -200,7 +215,7 @@ class PlannerParameters:
                      "replan_max_cpu_time_s", "replan_acceptable_constr_viol_tol", "replan_mu_init", "tol",
                      "acceptable_tol", "check_dt_s", "violation_tol", "double_support_min_s"):
             pos(name)
-        for name in ("mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "rail_end_margin_m", "box_margin_m", "safety_margin_m"):
+        for name in ("mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "swing_lift_weight", "rail_end_margin_m", "box_margin_m", "safety_margin_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v >= 0):
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be a number >= 0, got {v!r}")
@@ -236,6 +251,15 @@ class PlannerParameters:
         if self.first_hand not in FIRST_HANDS:
             raise PlannerParameterError(
                 f"PlannerParameters.first_hand: {self.first_hand!r}; allowed: {', '.join(FIRST_HANDS)}")
+        from .families import CONSTRAINTS, COSTS
+
+        for name, registry in (("constraints", CONSTRAINTS), ("costs", COSTS)):
+            names = getattr(self, name)
+            if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) and n in registry for n in names) \
+                    or len(set(names)) != len(names):
+                raise PlannerParameterError(f"PlannerParameters.{name}: {names!r}; allowed: a list of distinct names "
+                                            f"of {', '.join(registry)}")
+            object.__setattr__(self, name, tuple(names))
         orders = tuple(self.event_orders)
         if not orders or any(o not in EVENT_ORDERS for o in orders):
             raise PlannerParameterError(f"PlannerParameters.event_orders: {self.event_orders!r}; allowed: {', '.join(EVENT_ORDERS)}")

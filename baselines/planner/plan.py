@@ -325,7 +325,7 @@ class Plan:
             res = np.einsum("nji,nj->ni", R, S[f"p_{h}"] - S["r"]) + rb.com_offset_B - rb.p_bar_B[h]
             box = max(box, float(np.max(np.abs(res) - eps)))
         out["kinematic_box_m"] = max(0.0, box)
-        clear = S["r"][:, 2] - sc.surface.height_at(S["r"][:, 0], S["r"][:, 1])
+        clear = C.clearance(sc, S["r"].T)
         out["safety_distance_m"] = max(0.0, float(np.max(rb.safety_distance_m - clear)))
         sites = {g.gid: g for g in C.graspables(sc)}
         flim, fswing, slip, onrail, hclear = 0.0, 0.0, 0.0, 0.0, 0.0

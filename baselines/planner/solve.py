@@ -21,13 +21,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from eva_gym.robot import RobotInfo, robot_info, rpy_to_matrix
+from eva_gym.robot import RobotInfo, min_jerk, robot_info, rpy_to_matrix
 from eva_gym.scenario import Scenario, ScenarioError, load_scenario
 from eva_gym.scene import RAIL_CLEARANCE_M, rails_under_torso, torso_floor_z
 from eva_gym.reach import goal_graspables, goal_unreachable
 
 from . import constraints as C
-from .formulation import Boundary, Candidate, Formulation, linear_solver_problem, min_jerk, seed_durations
+from .formulation import Boundary, Candidate, Formulation, linear_solver_problem, seed_durations
 from .parameters import PlannerParameters
 from .plan import Plan
 from .variables import HANDS, Timeline

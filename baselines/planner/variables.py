@@ -62,7 +62,8 @@ def hermite_int2_weights(s: float) -> np.ndarray:
 
 
 def hermite_eval(f0, d0, f1, d1, h, s):
-    """Force at normalised time s of one sub-segment (works on numpy and CasADi)."""
+    """Force at normalised time s of one sub-segment from its node values f (N) and rates d
+    (N/s), h in s (works on numpy and CasADi)."""
     w = hermite_weights(s)
     return w[0] * f0 + w[1] * h * d0 + w[2] * f1 + w[3] * h * d1
 

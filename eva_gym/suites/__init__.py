@@ -20,8 +20,8 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
+from eva_gym.episodes import EpisodeLog
 from eva_gym.generator import LEVELS, generate
-from eva_gym.robot import quat_wxyz_to_rpy, wrap_angle
 from eva_gym.scenario import Scenario, ScenarioError, load_scenario
 
 TRAIN_SEED_LIMIT = 2 ** 30
@@ -86,7 +86,8 @@ def evaluate(policy, suite: "str | Path | Iterable[SuiteTask]", *, n: int | None
 
     Returns ``{"episodes": [...], "success_rate": {level: rate, "all": rate}}``; an episode
     record has task, level, success, failure, final_position_error_m, final_yaw_error_rad,
-    time_s, return, grasps (latches after the start), slips and contact_impulse_Ns.
+    time_s, return, grasps (latches after the start), slips and contact_impulse_Ns (as
+    :class:`eva_gym.episodes.Episode` defines them).
     """
     import gymnasium as gym
 
@@ -97,7 +98,6 @@ def evaluate(policy, suite: "str | Path | Iterable[SuiteTask]", *, n: int | None
     env = gym.make("EvaCrawl-v0", **(env_kwargs or {}))
     for w in wrappers:
         env = w(env)
-    u = env.unwrapped
     episodes = []
     it = tasks
     if progress:
@@ -107,21 +107,17 @@ def evaluate(policy, suite: "str | Path | Iterable[SuiteTask]", *, n: int | None
     try:
         for k, task in enumerate(it):
             obs, info = env.reset(seed=k, options={"scenario": task.scenario})
-            ret, grasps, slips, impulse, done = 0.0, 0, 0, 0.0, False
+            log, done = EpisodeLog(info, k), False
             while not done:
                 obs, r, term, trunc, info = env.step(act(obs))
-                ret += float(r)
-                impulse += info["contact_impulse"]
-                grasps += sum(e["kind"] == "grasp" for e in info["grasp_events"])
-                slips += sum(e["kind"] == "slip" for e in info["grasp_events"])
+                log.add(r, info)
                 done = term or trunc
-            yaw_goal = quat_wxyz_to_rpy(u.goal_quat_wxyz)[2]
+            ep = log.finish(env)
             episodes.append({
-                "task": task.scenario.name, "level": task.level, "success": bool(info["is_success"]),
-                "failure": info["failure"], "final_position_error_m": float(u.position_error_m),
-                "final_yaw_error_rad": abs(wrap_angle(info["torso_rpy"][2] - yaw_goal)),
-                "time_s": float(u.data.time), "return": ret, "grasps": grasps, "slips": slips,
-                "contact_impulse_Ns": impulse})
+                "task": task.scenario.name, "level": task.level, "success": ep.success, "failure": ep.failure,
+                "final_position_error_m": ep.final_position_error_m, "final_yaw_error_rad": ep.final_yaw_error_rad,
+                "time_s": ep.time_s, "return": ep.episode_return, "grasps": sum(ep.grasps.values()),
+                "slips": ep.slips, "contact_impulse_Ns": ep.contact_impulse_Ns})
     finally:
         env.close()
     rates = {}

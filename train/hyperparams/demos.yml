@@ -3,7 +3,7 @@
 # which rl-zoo3 reads too and would pass these keys to the algorithm.
 #
 # EvaHandrail-v0 PPO+BC, measured on seed 0 with eva/handrail-dart-v0 (the expert's labels on
-# states of its own noisy execution, `python -m baselines.demos --action-noise 0.03`); success on
+# states of its own noisy execution, `python -m baselines.expert.demos --action-noise 0.03`); success on
 # the evaluation env (every seed starts alike) and, last, on 20 kicked starts
 # (`python -m train.evaluate RUN --start-kick`):
 # - bc_epochs 40: the clone reaches the goal (final error 15 mm).

@@ -1,12 +1,12 @@
 """Labelling at scale: plan and execute ``EvaCrawl-v0`` tasks in parallel as Ray tasks, into a Minari dataset.
 
-    python -m baselines.demos --env EvaCrawl-v0 --episodes 200 --workers 2 [--address ADDR] --out eva/crawl-expert-v0
+    python -m baselines.expert.demos --env EvaCrawl-v0 --episodes 200 --workers 2 [--address ADDR] --out eva/crawl-expert-v0
 
 Each episode is one Ray task (:func:`label_episode`): reset the demo env (StartKick, optional
-ActionNoise, :func:`baselines.demos.make_env`) with the episode's seed, which draws the task
+ActionNoise, :func:`baselines.expert.demos.make_env`) with the episode's seed, which draws the task
 (``info["task_seed"]``, ``info["task_level"]``: ``eva_gym.generator.generate(seed, level)`` is the
 scenario, recorded in every step's infos and, as YAML, in the episode's ``options``), plan it
-(:func:`baselines.rollout.plan_for`), run :class:`baselines.expert.PlanExpert` on it and return
+(:func:`baselines.expert.rollout.plan_for`), run :class:`baselines.expert.PlanExpert` on it and return
 the recorded arrays. Ray runs embedded by default (``ray.init()`` in this process: nothing to
 start); ``address`` joins a running cluster with the same call. ``workers=0`` runs in this
 process without Ray (what the tests and a one-core machine use).
@@ -37,9 +37,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from baselines.demos import _flat_info, make_env  # demos imports this module only inside a function
-from baselines.expert import PlanExpert
-from baselines.rollout import expert_params, plan_for
+from baselines.expert.demos import flat_info, make_env  # demos imports this module only inside a function
+from baselines.expert.policy import PlanExpert
+from baselines.expert.rollout import expert_params, plan_for
+from eva_gym.episodes import EpisodeLog
 
 STAGING_SUFFIX = ".partial"
 
@@ -50,7 +51,7 @@ def label_episode(env_id: str, seed: int, action_noise: float = 0.0, env_kwargs:
     Returns ``{"seed", "task", "level", "task_seed", "scenario" (YAML), "ok", "success",
     "failure_class", "reason", "wall_s", "plan_s"}`` and, when the plan succeeded, the episode's
     ``observations`` (T+1, ...), ``actions``, ``rewards``, ``terminations``, ``truncations`` (T)
-    and ``infos`` (a dict of (T+1, ...) arrays, :data:`baselines.demos.INFO_KEYS` plus the task)."""
+    and ``infos`` (a dict of (T+1, ...) arrays, :data:`baselines.expert.demos.INFO_KEYS` plus the task)."""
     t0 = time.perf_counter()
     env = make_env(env_id, action_noise=action_noise, **(env_kwargs or {}))
     try:
@@ -67,18 +68,20 @@ def label_episode(env_id: str, seed: int, action_noise: float = 0.0, env_kwargs:
                     "wall_s": time.perf_counter() - t0}
         expert = PlanExpert(res.plan, env, expert_params(sc))
         expert.reset()
+        log = EpisodeLog(info, int(seed))
         obs_l, act_l, rew_l, term_l, trunc_l, inf_l = [obs], [], [], [], [], [_task_info(info)]
         done = False
         while not done:
             a = np.asarray(expert(obs, info), dtype=np.float32)
             obs, r, term, trunc, info = env.step(a)
+            log.add(r, info)
             obs_l.append(obs), act_l.append(a), rew_l.append(float(r)), term_l.append(bool(term))
             trunc_l.append(bool(trunc)), inf_l.append(_task_info(info))
             done = term or trunc
-        success = bool(info["is_success"])
-        return {**out, "ok": True, "success": success,
-                "failure_class": None if success else (info["failure"] or "drift"),
-                "reason": "" if success else f"final torso error {u.position_error_m:.3f} m",
+        ep = log.finish(env)
+        return {**out, "ok": True, "success": ep.success,
+                "failure_class": None if ep.success else (ep.failure or "drift"),
+                "reason": "" if ep.success else f"final torso error {ep.final_position_error_m:.3f} m",
                 "wall_s": time.perf_counter() - t0,
                 "observations": np.asarray(obs_l), "actions": np.asarray(act_l), "rewards": np.asarray(rew_l),
                 "terminations": np.asarray(term_l), "truncations": np.asarray(trunc_l),
@@ -88,8 +91,8 @@ def label_episode(env_id: str, seed: int, action_noise: float = 0.0, env_kwargs:
 
 
 def _task_info(info: dict) -> dict:
-    """:func:`baselines.demos._flat_info` plus the task (called every step)."""
-    flat = _flat_info(info)
+    """:func:`baselines.expert.demos.flat_info` plus the task (called every step)."""
+    flat = flat_info(info)
     flat["task_seed"] = np.int64(info["task_seed"])
     flat["task_level"] = np.int64(info["task_level"])
     return flat

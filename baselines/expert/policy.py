@@ -17,12 +17,12 @@ then a grasp command). Two modes per hand, decided by the plan's grasp schedule:
   grasp ends (held back while the other hand is not latched: never let go of both).
 
 The expert is tracker-agnostic: with the paper's controllers as the env's tracker
-(``baselines.rollout.paper_tracker()``, eq37 on the free hands) it runs as it is, with the
-settings of ``baselines.rollout.PAPER_TRACKER_EXPERT`` (``rollout(..., paper_controllers=True)``).
+(``baselines.expert.rollout.paper_tracker()``, eq37 on the free hands) it runs as it is, with the
+settings of ``baselines.expert.rollout.PAPER_TRACKER_EXPERT`` (``rollout(..., paper_controllers=True)``).
 
 Drift handling (:meth:`PlanExpert.replan`, on drift beyond ``replan_threshold_m``):
 
-- with a ``replanner`` (:class:`baselines.replanning.PlannerReplanner`), the planner re-solves the
+- with a ``replanner`` (:class:`baselines.expert.replanning.PlannerReplanner`), the planner re-solves the
   rest of the crawl from the measured torso state and the executed holds, warm-started, and the
   expert continues on the new plan (its reference blends from the executed pose into it by the
   replan node, a fraction of a second ahead);
@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from eva_gym.reach import box_intervals, rail_axes
-from eva_gym.robot import matrix_to_rpy, rpy_to_matrix
+from eva_gym.robot import matrix_to_rpy, min_jerk, rpy_to_matrix
 from eva_gym.scene import torso_floor_z
 from eva_gym.scenario import HANDS
 
@@ -102,11 +102,6 @@ class ExpertParams:
     reach_after_s: float = 0.3
     """How late a grasp may be before the reach fallback takes over, s (a torso a little behind
     catches up within a few tenths of a second; the built-in crawls' grasps keep their points)."""
-
-
-def _min_jerk(s):
-    s = np.clip(s, 0.0, 1.0)
-    return s ** 3 * (10 - 15 * s + 6 * s * s)
 
 
 class PlanExpert:
@@ -186,8 +181,8 @@ class PlanExpert:
         o, R = self._o[i].copy(), self._R[i]
         rpy = self._rpy[i].copy()
         if blend and np.isfinite(self._blend_t0):
-            o += (1.0 - _min_jerk((t_s - self._blend_t0) / self._blend_s)) * self._offset0
-            rpy[2] += (1.0 - _min_jerk((t_s - self._yaw_blend_t0) / self._yaw_blend_s)) * self._yaw_offset0
+            o += (1.0 - min_jerk(t_s - self._blend_t0, self._blend_s)[0]) * self._offset0
+            rpy[2] += (1.0 - min_jerk(t_s - self._yaw_blend_t0, self._yaw_blend_s)[0]) * self._yaw_offset0
             R = rpy_to_matrix(rpy)
             o[2] = max(o[2], self._o[i, 2])  # a replan never lowers the torso below the clamped plan
         return o, R, rpy

@@ -1,4 +1,4 @@
-"""Figures and videos of the expert's crawls: ``python -m baselines.expert_report [--no-video]``.
+"""Figures and videos of the expert's crawls: ``python -m baselines.expert.report [--no-video]``.
 
 Writes results/expert/<scenario>/{torso.png, wrenches.png, grasps.png, push.png, crawl.mp4|gif, metrics.json,
 push.json}:
@@ -11,12 +11,17 @@ import argparse
 import json
 import os
 import sys
+from pathlib import Path
 
 import numpy as np
 
+from eva_gym.registration import ENV_SCENARIOS
 from eva_gym.scenario import HANDS
 
-from .rollout import ENV_SCENARIO, RESULTS, load_plan, rollout
+from .rollout import rollout, solved_plan
+
+RESULTS = Path(__file__).resolve().parents[2] / "results"
+"""Where the report writes (an output folder: nothing reads it as an input)."""
 
 
 def figures(env_id: str, video: bool = True) -> dict:
@@ -24,10 +29,10 @@ def figures(env_id: str, video: bool = True) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    sc = ENV_SCENARIO[env_id]
+    sc = ENV_SCENARIOS[env_id]
     out = RESULTS / "expert" / sc
     out.mkdir(parents=True, exist_ok=True)
-    plan = load_plan(sc)
+    plan = solved_plan(sc)
     res = rollout(env_id, seed=0, plan=plan, render=video)
     L = {k: np.asarray(v) for k, v in res.log.items()}
     t = L["t"]
@@ -99,7 +104,7 @@ def figures(env_id: str, video: bool = True) -> dict:
             files.append("crawl.gif")
     m = dict(res.metrics)
     m["figures"] = files
-    m["command"] = "python -m baselines.expert_report"
+    m["command"] = "python -m baselines.expert.report"
     (out / "metrics.json").write_text(json.dumps(m, indent=1, default=float))
     return m
 
@@ -113,7 +118,7 @@ def push_figure(env_id: str, seed: int = 1000) -> dict:
     from .perturb import StartKick, TorsoPush
     from .rollout import expert_params
 
-    sc = ENV_SCENARIO[env_id]
+    sc = ENV_SCENARIOS[env_id]
     out = RESULTS / "expert" / sc
     fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
     summary = {}
@@ -126,7 +131,7 @@ def push_figure(env_id: str, seed: int = 1000) -> dict:
         ax[2].plot(L["t"], L["rpy"][:, 2], color=col, label=lab)
         summary[f"replan_{replan}"] = {k: res.metrics[k] for k in ("success", "final_error_m", "final_yaw_error_rad",
                                                                     "slips", "missed_grasps", "n_replans")}
-    plan = load_plan(sc)
+    plan = solved_plan(sc)
     S = plan.sample_rate(50.0)
     for k, name in enumerate(("torso x (m)", "torso y (m)")):
         ax[k].plot(S["t"], S["r"][:, k], "k--", label="plan (CoM)")
@@ -146,11 +151,11 @@ def push_figure(env_id: str, seed: int = 1000) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m baselines.expert_report")
+    ap = argparse.ArgumentParser(prog="python -m baselines.expert.report")
     ap.add_argument("--no-video", action="store_true")
     a = ap.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
-    for env_id in ENV_SCENARIO:
+    for env_id in ENV_SCENARIOS:
         m = figures(env_id, video=not a.no_video)
         print(env_id, {k: m[k] for k in ("success", "final_error_m", "final_yaw_error_rad", "max_grasp_point_error_m", "slips")})
         print(env_id, "push", push_figure(env_id))

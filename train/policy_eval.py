@@ -1,10 +1,11 @@
 """Deterministic evaluation of a policy on separate seeds: success, return, final errors, grasps.
 
-Used by the periodic evaluation during training (the learning curve) and by ``train.evaluate``.
+Used by the periodic evaluation during training (the learning curve) and by ``python -m
+train.evaluate``. Each episode is an :class:`eva_gym.episodes.Episode` (its final errors, grasps
+and events as eva_gym defines them).
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -12,24 +13,10 @@ import gymnasium as gym
 import numpy as np
 
 import eva_gym  # noqa: F401  (registers the ids)
+from eva_gym.episodes import Episode, EpisodeLog
 
 EVAL_SEED_BASE = 1_000_000
 """Evaluation seeds start here, far from the training seeds (seed + rank)."""
-
-
-@dataclass
-class Episode:
-    seed: int
-    success: bool
-    failure: str | None
-    episode_return: float
-    steps: int
-    final_position_error_m: float
-    final_angle_error_rad: float
-    final_yaw_error_rad: float
-    grasps: dict
-    """Per hand, the number of latched grasps during the episode."""
-    grasp_events: list
 
 
 def run_episodes(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seeds: Sequence[int],
@@ -38,40 +25,29 @@ def run_episodes(policy: Callable[[np.ndarray], np.ndarray], env_id: str, seeds:
     """Roll ``policy(obs) -> action`` once per seed (its own env), deterministically; per episode.
 
     ``start_kick`` (v m/s, w rad/s): start every episode with a random torso twist of at most
-    that much (:class:`baselines.perturb.StartKick`, drawn from the reset seed). The crawl tasks
+    that much (:class:`baselines.expert.perturb.StartKick`, drawn from the reset seed). The crawl tasks
     start the same way on every seed unless asked otherwise, so without it a deterministic
     policy's episodes on EvaHandrail-v0 are one episode repeated."""
     render = video_path is not None
     env = gym.make(env_id, **(env_kwargs or {}), **({"render_mode": "rgb_array"} if render else {}))
     if start_kick is not None:
-        from baselines.perturb import StartKick
+        from baselines.expert.perturb import StartKick
 
         env = StartKick(env, v_mps=start_kick[0], w_radps=start_kick[1])
-    s = env.unwrapped.observation_structure
     frames = []
     out = []
     try:
         for seed in seeds:
             obs, info = env.reset(seed=int(seed))
-            ret, steps, events = 0.0, 0, []
-            grasps = {"left": 0, "right": 0}
+            log = EpisodeLog(info, int(seed))
             while True:
                 obs, r, term, trunc, info = env.step(policy(obs))
-                ret += float(r)
-                steps += 1
-                for e in info.get("grasp_events", []):
-                    events.append({"t": float(e["time"]), "hand": e["hand"], "kind": e["kind"],
-                                   "graspable": None if e["graspable"] is None else int(e["graspable"])})
-                    if e["kind"] == "grasp":
-                        grasps[e["hand"]] += 1
+                log.add(r, info)
                 if render:
                     frames.append(env.render())
                 if term or trunc:
                     break
-            rot = obs[s["torso_rotation_error"]]
-            out.append(Episode(int(seed), bool(info.get("is_success", False)), info.get("failure"), ret, steps,
-                               float(np.linalg.norm(obs[s["torso_position_error_W"]])), float(np.linalg.norm(rot)),
-                               float(abs(rot[2])), grasps, events))
+            out.append(log.finish(env))
     finally:
         env.close()
     if render and frames:
@@ -98,7 +74,7 @@ def summarize(episodes: Sequence[Episode]) -> dict:
         "grasps_left": float(np.mean([e.grasps["left"] for e in episodes])),
         "grasps_right": float(np.mean([e.grasps["right"] for e in episodes])),
         "failures": failures,
-        "per_episode": [asdict(e) for e in episodes],
+        "per_episode": [e.to_dict() for e in episodes],
     }
 
 

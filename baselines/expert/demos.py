@@ -1,9 +1,9 @@
 """Expert demonstrations as Minari datasets.
 
-    python -m baselines.demos --env EvaHandrail-v0 --episodes 20 --out eva/handrail-expert-v0
+    python -m baselines.expert.demos --env EvaHandrail-v0 --episodes 20 --out eva/handrail-expert-v0
 
 rolls the env's expert out (:class:`baselines.expert.PlanExpert` on the crawls,
-:class:`baselines.reach.ReachExpert` on ``EvaReach-v0``) with randomized starts (:class:`baselines.perturb.StartKick`,
+:class:`baselines.expert.reach.ReachExpert` on ``EvaReach-v0``) with randomized starts (:class:`baselines.expert.perturb.StartKick`,
 a random torso twist per seed, recorded in the env spec so ``dataset.recover_environment()``
 recreates the same env) and saves observations, actions, rewards, terminations, truncations and
 a fixed-shape subset of the infos (``INFO_KEYS``). Datasets go to ``MINARI_DATASETS_PATH`` (or
@@ -13,12 +13,12 @@ one is complete; a bad argument is refused in one line (exit status 2) before an
 progress bar counts the episodes on a terminal (``--quiet``: none).
 
 ``--action-noise SIGMA`` executes the expert's action plus N(0, SIGMA^2) on its continuous entries
-(:class:`baselines.perturb.ActionNoise`, also in the env spec) and records the clean one: DART
+(:class:`baselines.expert.perturb.ActionNoise`, also in the env spec) and records the clean one: DART
 data, the expert correcting drift it did not cause, for behaviour cloning. Cloned on clean demos
 only, a policy leaves the demonstrated states within a few grasps and never sees how to recover
 (results/rl/table.md has the numbers).
 
-    python -m baselines.demos --env EvaHandrail-v0 --episodes 250 --action-noise 0.03 --out eva/handrail-dart-v0
+    python -m baselines.expert.demos --env EvaHandrail-v0 --episodes 250 --action-noise 0.03 --out eva/handrail-dart-v0
 """
 from __future__ import annotations
 
@@ -34,20 +34,23 @@ import numpy as np
 import eva_gym  # noqa: F401
 from eva_gym.cli import (ArgumentParser, UsageError, atomic_dir, command, existing_output, integer, number, progress,
                          refuse_existing, refuse_file)
+from eva_gym.episodes import EpisodeLog
+from eva_gym.registration import ENV_SCENARIOS
 from eva_gym.scenario import HANDS
+from eva_gym.tasks import SUCCESS_POSITION_M
 
-from .perturb import START_KICK, ActionNoise, StartKick, _check
-from .rollout import ENV_SCENARIO, expert_params, load_plan
-from .expert import PlanExpert
+from .perturb import START_KICK, ActionNoise, StartKick, check_number
+from .rollout import expert_params, solved_plan
+from .policy import PlanExpert
 from .reach import ReachExpert
 
 DEFAULT_IDS = {"EvaHandrail-v0": "eva/handrail-expert-v0", "EvaMultiHandrail-v0": "eva/multihandrail-expert-v0",
                "EvaReach-v0": "eva/reach-expert-v0", "EvaCrawl-v0": "eva/crawl-expert-v0"}
 """The envs with an expert, and their default dataset ids."""
-PROG = "python -m baselines.demos"
+PROG = "python -m baselines.expert.demos"
 
 
-def _flat_info(info: dict) -> dict:
+def flat_info(info: dict) -> dict:
     """The recorded infos: fixed shapes and dtypes every step (Minari stacks them)."""
     return {"is_success": np.bool_(info["is_success"]),
             "failed": np.bool_(info["failure"] is not None),
@@ -69,7 +72,7 @@ def _make_callback():
 
     class EvaStepData(StepDataCallback):
         def __call__(self, env, obs, info, action=None, rew=None, terminated=None, truncated=None):
-            return super().__call__(env, obs, _flat_info(info), action, rew, terminated, truncated)
+            return super().__call__(env, obs, flat_info(info), action, rew, terminated, truncated)
 
     return EvaStepData
 
@@ -84,7 +87,7 @@ def make_env(env_id: str, kick_v_mps: float = START_KICK[0], kick_w_radps: float
     """The demo env: gym.make(env_id) with a StartKick, and an ActionNoise when ``action_noise`` > 0
     (both in env.spec, so Minari can recreate them)."""
     _check_env(env_id)
-    _check("action_noise", action_noise)
+    check_number("action_noise", action_noise)
     env = StartKick(gym.make(env_id, **kw), v_mps=kick_v_mps, w_radps=kick_w_radps)
     return ActionNoise(env, sigma=action_noise) if action_noise > 0 else env
 
@@ -92,13 +95,13 @@ def make_env(env_id: str, kick_v_mps: float = START_KICK[0], kick_w_radps: float
 def make_expert(env_id: str, env):
     """The expert of ``env_id`` for ``env``: the planner's crawl, or the scripted reach. EvaCrawl-v0
     has none for the env as a whole: each episode's task is planned on its own
-    (:func:`baselines.labelling.label_episode`)."""
+    (:func:`baselines.expert.labelling.label_episode`)."""
     if env_id == "EvaCrawl-v0":
-        raise ValueError("make_expert: EvaCrawl-v0 draws a task per reset; baselines.labelling.label_episode plans "
+        raise ValueError("make_expert: EvaCrawl-v0 draws a task per reset; baselines.expert.labelling.label_episode plans "
                          "and executes each episode")
-    if env_id in ENV_SCENARIO:
-        sc = ENV_SCENARIO[env_id]
-        return PlanExpert(load_plan(sc), env, expert_params(sc))
+    if env_id in ENV_SCENARIOS:
+        sc = ENV_SCENARIOS[env_id]
+        return PlanExpert(solved_plan(sc), env, expert_params(sc))
     return ReachExpert(env)
 
 
@@ -146,9 +149,9 @@ def collect(env_id: str, episodes: int, dataset_id: str | None = None, seed: int
     refused (FileExistsError, before any episode) unless ``overwrite``; it is replaced only once
     the new one is complete. A progress bar counts the episodes on a terminal (not ``quiet``).
     Returns the dataset and, per episode, whether the expert succeeded (``info["is_success"]``,
-    or for a crawl a final torso error <= 3 cm).
+    or for a crawl a final torso error within :data:`eva_gym.tasks.SUCCESS_POSITION_M`).
 
-    ``EvaCrawl-v0`` (a new task per seed) is labelled by :mod:`baselines.labelling`: each episode
+    ``EvaCrawl-v0`` (a new task per seed) is labelled by :mod:`baselines.expert.labelling`: each episode
     planned and executed as a Ray task on ``workers`` CPUs (embedded Ray, or the cluster at
     ``address``; 0: in this process), failed tasks logged, an interrupted run resumed."""
     import minari
@@ -173,19 +176,22 @@ def collect(env_id: str, episodes: int, dataset_id: str | None = None, seed: int
         bar = progress(range(episodes), desc=dataset_id, unit="episode", quiet=quiet)
         for k in bar:
             obs, info = col.reset(seed=seed + k)
+            log = EpisodeLog(info, seed + k)
             expert.reset()
             done = False
             while not done:
                 obs, r, term, trunc, info = col.step(expert(obs, info))
+                log.add(r, info)
                 done = term or trunc
-            succ.append(bool(info["is_success"]) or (env_id in ENV_SCENARIO and float(env.unwrapped.position_error_m) <= 0.03))
+            ep = log.finish(env)
+            succ.append(ep.success or (env_id in ENV_SCENARIOS and ep.final_position_error_m <= SUCCESS_POSITION_M))
             bar.set_postfix_str(f"expert succeeded {sum(succ)}/{len(succ)}", refresh=False)
         _ensure_namespace(dataset_id)
         name = type(expert).__name__
         with atomic_dir(target, overwrite) as tmp, tempfile.TemporaryDirectory(dir=tmp) as staging:
             with _datasets_root(Path(staging)):  # Minari writes STAGING/<id>/; moved into place complete
                 col.create_dataset(dataset_id=dataset_id, algorithm_name=f"{name} ({type(expert).__module__})",
-                                   author="eva-gym", code_permalink="baselines/demos.py",
+                                   author="eva-gym", code_permalink="baselines/expert/demos.py",
                                    description=f"{name} on {env_id}: {episodes} episodes, seeds {seed}..{seed + episodes - 1}, "
                                                "StartKick start perturbation"
                                                + (f", ActionNoise sigma {action_noise} on the executed actions (recorded: the "
@@ -224,8 +230,8 @@ def _collect_crawl(env_id, episodes, dataset_id, target, seed, action_noise, ove
             with _datasets_root(Path(staging)):
                 minari.create_dataset_from_buffers(
                     dataset_id=dataset_id, buffer=labelling.buffers(recs), env=env, algorithm_name="PlanExpert "
-                    "(baselines.expert) on baselines.rollout.plan_for", author="eva-gym",
-                    code_permalink="baselines/labelling.py",
+                    "(baselines.expert) on baselines.expert.rollout.plan_for", author="eva-gym",
+                    code_permalink="baselines/expert/labelling.py",
                     description=f"PlanExpert on {env_id}: seeds {seed}..{seed + episodes - 1} ({len(recs)} planned), "
                                 "a drawn task per seed (info task_seed / task_level; options.scenario), StartKick"
                                 + (f", ActionNoise sigma {action_noise} (recorded: the expert's clean actions)."

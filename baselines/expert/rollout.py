@@ -1,6 +1,6 @@
 """Run the expert through an env episode and score it against the plan (executed vs planned).
 
-    from baselines.rollout import plan_for, rollout
+    from baselines.expert.rollout import plan_for, rollout
     res = rollout("EvaHandrail-v0", seed=0)
     res.metrics  # final_error_m, final_yaw_error_rad, grasp_point_errors_m, slips, success, failure_class, ...
     rollout("EvaHandrail-v0", seed=0, scenario="my_task.yaml")   # any task: planned in process (plan_for)
@@ -9,26 +9,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import lru_cache
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import eva_gym  # noqa: F401  (registers the env ids)
-from eva_gym.robot import quat_wxyz_to_rpy
+from eva_gym.episodes import Episode, EpisodeLog, GraspSequence, match_grasps, schedule_sequence
 from eva_gym.scenario import HANDS, Scenario, load_scenario
+from eva_gym.tasks import SUCCESS_ANGLE_RAD, SUCCESS_POSITION_M
 
-from .expert import ExpertParams, PlanExpert
+from .policy import ExpertParams, PlanExpert
 
-RESULTS = Path(__file__).resolve().parent.parent / "results"
-"""Where baselines.expert_report writes (an output folder: nothing here reads it as an input)."""
-ENV_SCENARIO = {"EvaHandrail-v0": "along_rail", "EvaMultiHandrail-v0": "multi_rail"}
-"""The crawl tasks the expert runs and their built-in scenarios (eva_gym/registration.py)."""
-
-POSITION_TOL_M = 0.03
-YAW_TOL_RAD = 0.05
 GRASP_POINT_TOL_M = 0.02
-"""Issue 6's success criteria: final torso error, yaw error, every latch near its planned point."""
+"""Issue 6's success criteria: the final torso error within :data:`eva_gym.tasks.SUCCESS_POSITION_M`,
+the final yaw error (:func:`eva_gym.episodes.yaw_error_rad`) within
+:data:`eva_gym.tasks.SUCCESS_ANGLE_RAD`, and every latch within this of its planned point, m."""
 
 DEFAULT_EXPERT = {"replan_threshold_m": 0.03, "stance_kp": 0.4, "unload_s": 0.45}
 """The expert's settings on every task, on top of :class:`ExpertParams`' defaults: nothing is keyed
@@ -113,7 +108,7 @@ def _solve(sc: Scenario):
 
 def planner_result(scenario):
     """:func:`plan_for`'s result, raising RuntimeError when the planner failed (for callers that
-    need a plan, e.g. :class:`baselines.replanning.PlannerReplanner`)."""
+    need a plan, e.g. :class:`baselines.expert.replanning.PlannerReplanner`)."""
     res = plan_for(scenario)
     if not res.success:
         name = scenario.name if isinstance(scenario, Scenario) else scenario
@@ -121,10 +116,15 @@ def planner_result(scenario):
     return res
 
 
-def load_plan(scenario):
+def solved_plan(scenario):
     """The solved :class:`~baselines.planner.plan.Plan` of any task (:func:`planner_result`'s plan;
     solved in process, results/ is not read)."""
     return planner_result(scenario).plan
+
+
+def plan_sequence(plan) -> GraspSequence:
+    """A Plan's grasp sequence (:func:`eva_gym.episodes.schedule_sequence` of its grasp schedule)."""
+    return schedule_sequence(plan.grasp_schedule(), plan.duration_s, plan.scenario)
 
 
 @dataclass
@@ -133,27 +133,6 @@ class RolloutResult:
     log: dict = field(default_factory=dict)
     events: list = field(default_factory=list)
     frames: list = field(default_factory=list)
-
-
-def grasp_point_errors(plan, events: list, t_end_s: float = np.inf, planned_points: dict | None = None) -> tuple[dict, int]:
-    """Per hand the distances (m) of each executed latch to its planned grasp point, and the missed count.
-
-    The k-th latch of a hand after the start is matched with the hand's grasp k (grasp 0 is the
-    start). ``planned_points`` (per hand, the planned point of each latch when it latched:
-    ``PlanExpert.latch_plan_points``) overrides ``plan``'s points, for a plan replanned on the way.
-    """
-    sched = plan.grasp_schedule()
-    errs, missed = {}, 0
-    for h in HANDS:
-        pts = [np.asarray(e["point_W"]) for e in events if e["hand"] == h and e["kind"] == "grasp"]
-        # a grasp planned to start after the episode ended (the env terminates on success) is not due
-        planned = [np.asarray(r["point_W"]) for r in sched[h][1:] if r["t_start_s"] < t_end_s]
-        if planned_points is not None:
-            planned = [q if k >= len(planned_points[h]) or planned_points[h][k] is None else planned_points[h][k]
-                       for k, q in enumerate(planned)]
-        errs[h] = [float(np.linalg.norm(p - q)) for p, q in zip(pts, planned)]
-        missed += max(0, len(planned) - len(pts))
-    return errs, missed
 
 
 FAILURE_CLASSES = ("plan_failed", "slip", "surface", "collision", "floated_away", "diverged", "missed_grasp", "drift")
@@ -166,12 +145,12 @@ the env may add later is classified by its own name."""
 
 
 def reached(metrics: dict) -> bool:
-    """The task family's success (issue 21): the torso within :data:`POSITION_TOL_M` and
-    :data:`YAW_TOL_RAD` of the goal, no slip, no env failure. Unlike ``success`` (issue 6's, for
+    """The task family's success (issue 21): the torso within :data:`eva_gym.tasks.SUCCESS_POSITION_M`
+    and its yaw within :data:`eva_gym.tasks.SUCCESS_ANGLE_RAD` of the goal, no slip, no env failure. Unlike ``success`` (issue 6's, for
     a plan's own crawl), where the hands grasped is not scored: on a drawn task the expert may
     latch off its planned point (:attr:`baselines.expert.ExpertParams.reach_margin_m`) and still
     arrive."""
-    return bool(metrics["final_error_m"] <= POSITION_TOL_M and metrics["final_yaw_error_rad"] <= YAW_TOL_RAD
+    return bool(metrics["final_error_m"] <= SUCCESS_POSITION_M and metrics["final_yaw_error_rad"] <= SUCCESS_ANGLE_RAD
                 and metrics["slips"] == 0 and metrics["failure"] is None and metrics.get("plan_ok", True))
 
 
@@ -185,8 +164,8 @@ def failure_class(metrics: dict) -> str | None:
     for surface_too_close, ``"collision"``, ``"floated_away"``, ``"diverged"``);
     ``"missed_grasp"`` (a planned grasp due before the end never latched, or latched more than
     :data:`GRASP_POINT_TOL_M` from its planned point); ``"drift"`` (every grasp made, no slip, no
-    env failure, but the final torso error is over :data:`POSITION_TOL_M` or the yaw error over
-    :data:`YAW_TOL_RAD`)."""
+    env failure, but the final torso error is over :data:`eva_gym.tasks.SUCCESS_POSITION_M` or the
+    yaw error over :data:`eva_gym.tasks.SUCCESS_ANGLE_RAD`)."""
     if metrics["success"]:
         return None
     if not metrics.get("plan_ok", True):
@@ -216,7 +195,7 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
     ``failure_class`` "plan_failed", the state at reset): rollout does not raise for it.
     ``params``: the expert's settings, default :func:`expert_params` of the task.
     ``planner_replan``: replan with the planner itself from the executed state
-    (:class:`baselines.replanning.PlannerReplanner` on :func:`plan_for`'s result; the expert follows
+    (:class:`baselines.expert.replanning.PlannerReplanner` on :func:`plan_for`'s result; the expert follows
     that result's plan); otherwise drift is handled by the expert's local blend.
     ``paper_controllers``: the env's tracker is :func:`paper_tracker` (the paper's laws on the
     free hands) and the expert's default settings add :data:`PAPER_TRACKER_EXPERT`.
@@ -248,11 +227,12 @@ def _episode(env, seed, plan, params, render, planner_replan, paper_controllers)
     u = env.unwrapped
     # reset first: an env may draw its task at reset (EvaCrawl-v0), the plan is for that task
     obs, info = env.reset(seed=seed)
+    log = EpisodeLog(info, seed)
     replanner = None
     if plan is None:
         res = plan_for(u.scenario)
         if not res.success:
-            return _plan_failed(u, info, res.reason)
+            return _plan_failed(log.finish(env), u, res.reason)
         plan = res.plan
         if planner_replan:
             from .replanning import PlannerReplanner
@@ -262,62 +242,61 @@ def _episode(env, seed, plan, params, render, planner_replan, paper_controllers)
         raise ValueError("rollout: planner_replan replans plan_for(scenario)'s own result; pass no plan")
     expert = PlanExpert(plan, env, params or expert_params(u.scenario, paper_controllers), replanner=replanner)
     expert.reset()
-    events, frames = [], []
-    ret, impulse, term, trunc = 0.0, 0.0, False, False
+    frames = []
+    term = trunc = False
     while not (term or trunc):
         a = expert(obs, info)
         obs, r, term, trunc, info = env.step(a)
-        ret += r
-        impulse += info["contact_impulse"]
-        events += info["grasp_events"]
+        log.add(r, info)
         if render and len(frames) < 10_000 and int(round(u.data.time / u.dt)) % 2 == 0:
             frames.append(env.render())
-    errs, missed = grasp_point_errors(expert.plan, events, float(u.data.time), expert.latch_plan_points)
+    ep = log.finish(env)
+    # the plan the expert ended on (a planner replan replaces it); each latch against the point
+    # planned when it latched
+    match = match_grasps(ep.sequence, plan_sequence(expert.plan), expert.latch_plan_points)
+    errs, missed = match.distances_m, match.missed
     all_errs = [x for v in errs.values() for x in v]
-    metrics = _metrics(u, info, errs, missed, sum(e["kind"] == "slip" for e in events), "")
+    metrics = _metrics(ep, u, errs, missed, "")
     metrics.update({
-        "return": float(ret),
-        "contact_impulse_Ns": float(impulse),
+        "return": ep.episode_return,
+        "contact_impulse_Ns": ep.contact_impulse_Ns,
         "n_replans": expert.n_replans,
         "n_planner_replans": expert.n_planner_replans,
         "planner_replans": [] if replanner is None else replanner.log,
     })
-    metrics["success"] = bool(metrics["final_error_m"] <= POSITION_TOL_M and metrics["final_yaw_error_rad"] <= YAW_TOL_RAD
-                              and missed == 0 and metrics["slips"] == 0 and info["failure"] is None
+    metrics["success"] = bool(metrics["final_error_m"] <= SUCCESS_POSITION_M
+                              and metrics["final_yaw_error_rad"] <= SUCCESS_ANGLE_RAD
+                              and missed == 0 and metrics["slips"] == 0 and ep.failure is None
                               and (not all_errs or max(all_errs) <= GRASP_POINT_TOL_M))
     metrics["reached"] = reached(metrics)
     metrics["failure_class"] = failure_class(metrics)
-    return RolloutResult(metrics, expert.log, events, frames)
+    return RolloutResult(metrics, expert.log, ep.grasp_events, frames)
 
 
-def _metrics(u, info, errs: dict, missed: int, slips: int, plan_failure_reason: str) -> dict:
-    """The metrics both an executed and an unplanned episode report (the env's state now)."""
+def _metrics(ep: Episode, u, errs: dict, missed: int, plan_failure_reason: str) -> dict:
+    """The metrics both an executed and an unplanned episode report (:class:`eva_gym.episodes.Episode`)."""
     all_errs = [x for v in errs.values() for x in v]
     return {
-        "final_error_m": float(u.position_error_m),
-        "final_yaw_error_rad": float(abs(np.angle(np.exp(1j * (info["torso_rpy"][2] - _goal_yaw(u)))))),
-        "final_angle_error_rad": float(u.angle_error_rad),
+        "final_error_m": ep.final_position_error_m,
+        "final_yaw_error_rad": ep.final_yaw_error_rad,
+        "final_angle_error_rad": ep.final_angle_error_rad,
         "grasp_point_errors_m": errs,
         "max_grasp_point_error_m": float(max(all_errs, default=np.nan)),
         "missed_grasps": int(missed),
-        "slips": int(slips),
-        "failure": info.get("failure"),
-        "env_success": bool(info.get("is_success", False)),
-        "time_s": float(u.data.time),
+        "slips": int(ep.slips),
+        "failure": ep.failure,
+        "env_success": ep.success,
+        "time_s": ep.time_s,
         "tracker": type(u.tracker).__name__,
         "plan_ok": not plan_failure_reason,
         "plan_failure_reason": plan_failure_reason,
     }
 
 
-def _plan_failed(u, info, reason: str) -> RolloutResult:
+def _plan_failed(ep: Episode, u, reason: str) -> RolloutResult:
     """The metrics of an episode not run because the planner failed: the state at reset."""
-    metrics = _metrics(u, info, {h: [] for h in HANDS}, 0, 0, reason or "planner failed")
+    metrics = _metrics(ep, u, {h: [] for h in HANDS}, 0, reason or "planner failed")
     metrics.update({"return": 0.0, "contact_impulse_Ns": 0.0, "n_replans": 0, "n_planner_replans": 0,
                     "planner_replans": [], "success": False, "reached": False})
     metrics["failure_class"] = failure_class(metrics)
     return RolloutResult(metrics)
-
-
-def _goal_yaw(u) -> float:
-    return float(quat_wxyz_to_rpy(u.goal_quat_wxyz)[2])

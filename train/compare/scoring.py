@@ -1,8 +1,11 @@
 """Per task and seed metrics of the plan, the executed expert and the agents, on one footing.
 
     rec = record_episode(env, policy, seed)   # policy(obs, info) -> action; records what metrics need
-    m = rollout_metrics(rec, reference=sequence_from_plan(plan))
+    m = rollout_metrics(rec, reference=plan_sequence(plan))   # baselines.expert.rollout.plan_sequence
     p = plan_metrics(plan)
+
+The episode itself (success, final errors, grasp sequence, grasp matching, timeline IoU) is
+:mod:`eva_gym.episodes`; here the signals the comparison adds and its metric rows.
 
 Metric keys (units in the names): success, time_to_goal_s, final_position_error_m,
 final_yaw_error_rad, grasps_left / grasps_right (latches after the start), grasp_point_distance_m
@@ -19,64 +22,14 @@ sampled at 1 kHz. Integrals are trapezoidal from t = 0.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from baselines.expert.rollout import plan_sequence
+from eva_gym.episodes import Episode, EpisodeLog, GraspSequence, match_grasps, sequence_iou, yaw_error_rad
 from eva_gym.scenario import HANDS, Scenario
-
-from .grasps import GraspSequence, sequence_from_infos, sequence_from_plan
-
-
-# ---------------------------------------------------------------------- timeline and point metrics
-def _merge(iv: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    out: list[list[float]] = []
-    for a, b in sorted(iv):
-        if b <= a:
-            continue
-        if out and a <= out[-1][1]:
-            out[-1][1] = max(out[-1][1], b)
-        else:
-            out.append([a, b])
-    return [(a, b) for a, b in out]
-
-
-def _length(iv) -> float:
-    return float(sum(b - a for a, b in iv))
-
-
-def timeline_iou(a: list[tuple[float, float]], b: list[tuple[float, float]], horizon_s: float) -> float:
-    """|A and B| / |A or B| of two sets of held intervals (s) clipped to [0, horizon_s]; 1 when both empty."""
-    clip = lambda iv: _merge([(max(0.0, x), min(horizon_s, y)) for x, y in iv])  # noqa: E731
-    A, B = clip(a), clip(b)
-    inter = 0.0
-    for x0, x1 in A:
-        for y0, y1 in B:
-            inter += max(0.0, min(x1, y1) - max(x0, y0))
-    union = _length(A) + _length(B) - inter
-    return 1.0 if union <= 0.0 else inter / union
-
-
-def sequence_iou(seq: GraspSequence, ref: GraspSequence) -> dict:
-    """Per hand the IoU of the held timelines over the shorter of the two horizons."""
-    horizon = min(seq.duration_s, ref.duration_s)
-    return {h: timeline_iou([(i.t_start_s, i.t_end_s) for i in seq.intervals[h]],
-                            [(i.t_start_s, i.t_end_s) for i in ref.intervals[h]], horizon) for h in HANDS}
-
-
-def matched_grasp_distances(seq: GraspSequence, ref: GraspSequence) -> tuple[dict, int]:
-    """Per hand the distances (m) of the k-th new grasp to the reference's k-th new grasp, and the
-    number left unmatched on either side (grasps one has and the other lacks, due before the
-    shorter horizon)."""
-    horizon = min(seq.duration_s, ref.duration_s)
-    out, unmatched = {}, 0
-    for h in HANDS:
-        a = [g for g in seq.new_grasps(h) if g.t_start_s < horizon]
-        b = [g for g in ref.new_grasps(h) if g.t_start_s < horizon]
-        out[h] = [float(np.linalg.norm(x.point_W - y.point_W)) for x, y in zip(a, b)]
-        unmatched += abs(len(a) - len(b))
-    return out, unmatched
 
 
 # ---------------------------------------------------------------------- cost terms
@@ -106,29 +59,17 @@ def effort_Nm2s(t_s: np.ndarray, tau: np.ndarray) -> float:
 # ---------------------------------------------------------------------- recording a rollout
 @dataclass
 class EpisodeRecord:
-    """What one episode left behind (arrays per env step, t = 0 row included)."""
+    """What one episode left behind: the :class:`eva_gym.episodes.Episode` and the signals the
+    comparison integrates (arrays per env step, t = 0 row included)."""
 
-    seed: int
     scenario: Scenario
+    episode: Episode
     t_s: np.ndarray
     torso_position_W: np.ndarray
     torso_rpy: np.ndarray
     com_velocity_W: np.ndarray
     f_contact_W: dict
     actuator_force_Nm: np.ndarray
-    grasps: GraspSequence
-    success: bool
-    failure: str | None
-    final_position_error_m: float
-    final_yaw_error_rad: float
-    episode_return: float
-    extra: dict = field(default_factory=dict)
-
-
-def _goal_yaw(u) -> float:
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, u.goal_quat_wxyz)
-    return float(np.arctan2(R[3], R[0]))
 
 
 def record_episode(env, policy, seed: int, on_reset=None) -> EpisodeRecord:
@@ -143,7 +84,7 @@ def record_episode(env, policy, seed: int, on_reset=None) -> EpisodeRecord:
     obs, info = env.reset(seed=int(seed))
     if on_reset is not None:
         on_reset()
-    reset_info = info
+    log = EpisodeLog(info, int(seed))
     t, pos, rpy, vel, tau = [], [], [], [], []
     f = {h: [] for h in HANDS}
 
@@ -158,19 +99,13 @@ def record_episode(env, policy, seed: int, on_reset=None) -> EpisodeRecord:
             f[h].append(np.array(info["wrench_W"][h][:3], float))
 
     sample(info)
-    infos, ret = [], 0.0
     term = trunc = False
     while not (term or trunc):
         obs, r, term, trunc, info = env.step(policy(obs, info))
-        ret += float(r)
-        infos.append(info)
+        log.add(r, info)
         sample(info)
-    t_end = float(d.time)
-    yaw_err = float(abs(np.angle(np.exp(1j * (info["torso_rpy"][2] - _goal_yaw(u))))))
-    return EpisodeRecord(int(seed), u.scenario, np.array(t), np.array(pos), np.array(rpy), np.array(vel),
-                         {h: np.array(f[h]) for h in HANDS}, np.array(tau),
-                         sequence_from_infos(reset_info, infos, t_end), bool(info["is_success"]), info["failure"],
-                         float(u.position_error_m), yaw_err, ret)
+    return EpisodeRecord(u.scenario, log.finish(env), np.array(t), np.array(pos), np.array(rpy), np.array(vel),
+                         {h: np.array(f[h]) for h in HANDS}, np.array(tau))
 
 
 # ---------------------------------------------------------------------- metric rows
@@ -178,12 +113,12 @@ def _common(seq: GraspSequence, ref: GraspSequence | None) -> dict:
     n = seq.n_grasps()
     out = {"grasps_left": n["left"], "grasps_right": n["right"]}
     if ref is not None:
-        dists, unmatched = matched_grasp_distances(seq, ref)
-        flat = [x for v in dists.values() for x in v]
+        match = match_grasps(seq, ref)
+        flat = [x for v in match.distances_m.values() for x in v]
         iou = sequence_iou(seq, ref)
         out.update({"grasp_point_distance_m": float(np.mean(flat)) if flat else np.nan,
                     "max_grasp_point_distance_m": float(np.max(flat)) if flat else np.nan,
-                    "unmatched_grasps": unmatched, "iou_left": iou["left"], "iou_right": iou["right"]})
+                    "unmatched_grasps": match.unmatched, "iou_left": iou["left"], "iou_right": iou["right"]})
     ph = seq.phase_durations_s()
     out.update({f"{p}_support_s": ph[p] for p in ("double", "left", "right", "none")})
     return out
@@ -191,34 +126,32 @@ def _common(seq: GraspSequence, ref: GraspSequence | None) -> dict:
 
 def rollout_metrics(rec: EpisodeRecord, reference: GraspSequence | None = None) -> dict:
     """The metric row of one recorded episode (grasp comparisons against ``reference``, e.g. the plan)."""
-    sc = rec.scenario
+    sc, ep = rec.scenario, rec.episode
     force, vel = eq9_terms(rec.t_s, rec.f_contact_W, rec.com_velocity_W, sc.weights.force, sc.weights.torso_velocity)
     peak = max(float(np.max(np.linalg.norm(rec.f_contact_W[h], axis=1), initial=0.0)) for h in HANDS)
-    row = {"success": bool(rec.success), "failure": rec.failure,
-           "time_to_goal_s": float(rec.t_s[-1]) if rec.success else np.nan, "episode_time_s": float(rec.t_s[-1]),
-           "final_position_error_m": rec.final_position_error_m, "final_yaw_error_rad": rec.final_yaw_error_rad,
+    row = {"success": ep.success, "failure": ep.failure,
+           "time_to_goal_s": float(rec.t_s[-1]) if ep.success else np.nan, "episode_time_s": float(rec.t_s[-1]),
+           "final_position_error_m": ep.final_position_error_m, "final_yaw_error_rad": ep.final_yaw_error_rad,
            "eq9_force_N2s": force, "eq9_velocity_m2ps": vel, "eq9_total": force + vel,
            "peak_contact_force_N": peak, "effort_Nm2s": effort_Nm2s(rec.t_s, rec.actuator_force_Nm),
-           "return": rec.episode_return}
-    row.update(_common(rec.grasps, reference))
+           "return": ep.episode_return}
+    row.update(_common(ep.sequence, reference))
     return row
 
 
 def plan_metrics(plan, dt_s: float = 0.001) -> dict:
     """The metric row of a Plan (its own reference): Eq. 9 split, peak force, final errors of the
-    planned CoM and yaw against the scenario's goal (the planner's boundary condition at T)."""
-    from baselines.planner.formulation import Boundary
-
+    planned CoM (against the goal pose's, :meth:`eva_gym.robot.RobotInfo.com_position_W`) and of
+    the planned yaw (:func:`eva_gym.episodes.yaw_error_rad`) at T."""
     sc = plan.scenario
     S = plan.sample_rate(1.0 / dt_s)
     f = {h: S[f"f_{h}"] for h in HANDS}
     force, vel = eq9_terms(S["t"], f, S["v"], sc.weights.force, sc.weights.torso_velocity)
-    bnd = Boundary.of(sc, plan.robot)
-    seq = sequence_from_plan(plan)
+    seq = plan_sequence(plan)
     row = {"success": bool(plan.status.get("success", True)), "failure": None,
            "time_to_goal_s": float(plan.duration_s), "episode_time_s": float(plan.duration_s),
-           "final_position_error_m": float(np.linalg.norm(S["r"][-1] - bnd.rg_W)),
-           "final_yaw_error_rad": float(abs(np.angle(np.exp(1j * (S["rpy"][-1][2] - bnd.thg[2]))))),
+           "final_position_error_m": float(np.linalg.norm(S["r"][-1] - plan.robot.com_position_W(sc.goal, sc.surface))),
+           "final_yaw_error_rad": yaw_error_rad(S["rpy"][-1][2], sc.goal.rpy[2]),
            "eq9_force_N2s": force, "eq9_velocity_m2ps": vel, "eq9_total": force + vel,
            "peak_contact_force_N": max(float(np.max(np.linalg.norm(f[h], axis=1))) for h in HANDS),
            "effort_Nm2s": np.nan, "return": np.nan}

@@ -26,7 +26,8 @@ START_KICK = (0.01, 0.01)
 benchmark's and the kicked evaluations'."""
 
 
-def _check(name, v, lo=0.0):
+def check_number(name, v, lo=0.0):
+    """A ValueError naming ``name`` unless ``v`` is a finite number >= ``lo``."""
     if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v) or v < lo:
         raise ValueError(f"{name}: expected a finite number >= {lo}, got {v!r}")
 
@@ -39,9 +40,9 @@ class TorsoPush(gym.Wrapper, gym.utils.RecordConstructorArgs):
         gym.utils.RecordConstructorArgs.__init__(self, force_N=force_N, duration_s=duration_s, t_start_s=t_start_s,
                                                  direction_W=None if direction_W is None else list(map(float, direction_W)))
         gym.Wrapper.__init__(self, env)
-        _check("force_N", force_N)
-        _check("duration_s", duration_s)
-        _check("t_start_s", t_start_s)
+        check_number("force_N", force_N)
+        check_number("duration_s", duration_s)
+        check_number("t_start_s", t_start_s)
         if direction_W is not None:
             d = np.asarray(direction_W, float)
             if d.shape != (3,) or not np.isfinite(d).all() or np.linalg.norm(d) == 0:
@@ -80,8 +81,8 @@ class StartKick(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def __init__(self, env, v_mps: float = START_KICK[0], w_radps: float = START_KICK[1]):
         gym.utils.RecordConstructorArgs.__init__(self, v_mps=v_mps, w_radps=w_radps)
         gym.Wrapper.__init__(self, env)
-        _check("v_mps", v_mps)
-        _check("w_radps", w_radps)
+        check_number("v_mps", v_mps)
+        check_number("w_radps", w_radps)
         self.v_mps, self.w_radps = float(v_mps), float(w_radps)
 
     def reset(self, **kw):
@@ -105,7 +106,7 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def __init__(self, env, sigma: float = 0.03):
         gym.utils.RecordConstructorArgs.__init__(self, sigma=sigma)
         gym.Wrapper.__init__(self, env)
-        _check("sigma", sigma)
+        check_number("sigma", sigma)
         self.sigma = float(sigma)
         u = env.unwrapped
         n = env.action_space.shape[0]

@@ -8,7 +8,7 @@ The observation carries, per hand, the nearest graspable point in the torso fram
 and clipped to it) with the gripper closed. A held hand's nearest point is where it holds, so it
 stays put; a free hand moves to the rail and the latch catches it once it is within the capture
 distance and slower than the capture speed. It is the demonstrator of ``EvaReach-v0``
-(``python -m baselines.demos --env EvaReach-v0``), as :class:`baselines.expert.PlanExpert` is for
+(``python -m baselines.expert.demos --env EvaReach-v0``), as :class:`baselines.expert.PlanExpert` is for
 the crawls: the reach needs no plan.
 """
 from __future__ import annotations
