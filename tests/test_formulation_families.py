@@ -68,9 +68,14 @@ def test_nlp_hessian_equals_the_reference(name):
     _assert_equal_to_reference(name, REF.snapshot(REF.build(name), hessian=True))
 
 
+OPTIONAL_COSTS = ("box_centre",)
+"""Cost families in the registry that the default NLP leaves out."""
+
+
 def test_default_lists_name_every_family_once():
     assert set(PRM.constraints) == set(FAM.CONSTRAINTS) and len(PRM.constraints) == len(FAM.CONSTRAINTS)
-    assert set(PRM.costs) == set(FAM.COSTS) and len(PRM.costs) == len(FAM.COSTS)
+    assert set(PRM.costs) | set(OPTIONAL_COSTS) == set(FAM.COSTS) and len(PRM.costs) == len(set(PRM.costs))
+    assert not set(PRM.costs) & set(OPTIONAL_COSTS)
 
 
 # ----------------------------------------------------------------------------- each family
@@ -243,3 +248,49 @@ def test_lists_round_trip_through_a_dict():
     d = PRM.to_dict()
     d["constraints"], d["costs"] = list(d["constraints"]), list(d["costs"])
     assert PlannerParameters.from_dict(d) == PRM
+
+
+# ----------------------------------------------------------------------------- the optional box-centre cost
+@pytest.fixture(scope="module")
+def centred():
+    return _build(prm=PlannerParameters(costs=PRM.costs + ("box_centre",), box_centre_weight=3.0))
+
+
+def test_box_centre_cost_is_the_scaled_box_residual(centred):
+    fam = centred.family("box_centre")
+    rb = robot_info()
+    eps = np.asarray(rb.workspace_half_extent_m, float)
+    x, p = _random_point(centred)
+    # its value is the weight times the mean squared residual of the workspace_box rows (their
+    # sample part: box_<hand>, not box_mid_<hand>) over the half extent
+    g = centred.family("workspace_box").value(centred, x, p)
+    names = [n for n in centred.nlp.gname[centred.family("workspace_box").rows]]
+    want = 0.0
+    for h in HANDS:
+        rows = g[[i for i, n in enumerate(names) if n.startswith(f"box_{h}")]].reshape(-1, 3)
+        want += 3.0 * np.mean(np.sum((rows / eps) ** 2, axis=1))
+    assert fam.value(centred, x, p)[0] == pytest.approx(want, rel=1e-10)
+    # and it is part of the objective, which is otherwise the default one
+    J = ca.Function("J", [ca.vertcat(*centred.nlp.x), ca.vertcat(*centred.nlp.p)], [centred.J])
+    assert float(J(x, p)) == pytest.approx(sum(centred.family(n).value(centred, x, p)[0] for n in PRM.costs) + want,
+                                           rel=1e-12)
+
+
+def test_box_centre_cost_jacobian_matches_central_differences(centred):
+    fam = centred.family("box_centre")
+    x, p = _random_point(centred)
+    J = fam.jacobian(centred, x, p).ravel()
+    used = np.flatnonzero(J)
+    assert used.size
+    f = fam.function(centred)
+    for col in np.random.default_rng(3).choice(used, min(25, used.size), replace=False):
+        xp, xm = x.copy(), x.copy()
+        xp[col] += 1e-6
+        xm[col] -= 1e-6
+        fd = (float(f(xp, p)) - float(f(xm, p))) / 2e-6
+        assert J[col] == pytest.approx(fd, rel=1e-5, abs=1e-8), col
+
+
+def test_box_centre_weight_is_checked():
+    with pytest.raises(PlannerParameterError, match="box_centre_weight"):
+        PlannerParameters(box_centre_weight=-1.0)

@@ -189,6 +189,12 @@ class PhaseDurations(Family):
 
 
 # ============================================================================ constraints: rows
+def box_function(com_offset_B, p_bar_B) -> ca.Function:
+    """(theta, r, p) -> Eq. 13's residual R^T (p - o) - p_bar of one hand (torso frame, m)."""
+    th, r, p = ca.SX.sym("th", 3), ca.SX.sym("r", 3), ca.SX.sym("p", 3)
+    return ca.Function("box", [th, r, p], [C.box_residual(th, r, p, com_offset_B, p_bar_B)])
+
+
 class SwingConstraint(Family):
     """The swing path (our Eq. 10: a smooth step plus a lift vector, m): per swing, its peak hand
     speed 1.5 |p_b - p_a| / dT is at most swing_speed_max_mps (m/s; a row on the squares, m^2) and
@@ -244,9 +250,8 @@ class WorkspaceBox(Family):
 
     def build(self, form):
         eps, n_th, n_mid = self.half_extent_m, form.TH.shape[1], form.TM.shape[1]
-        th, r, p = ca.SX.sym("th", 3), ca.SX.sym("r", 3), ca.SX.sym("p", 3)
         for h in HANDS:
-            box = ca.Function("box", [th, r, p], [C.box_residual(th, r, p, self.com_offset_B, self.p_bar_B[h])])
+            box = box_function(self.com_offset_B, self.p_bar_B[h])
             res = box.map(n_th)(form.TH, form.r_samples, form.hand_positions(h, *form.samples))
             self._row(form, f"box_{h}", res, np.tile(-eps + self.margin_m, n_th), np.tile(eps - self.margin_m, n_th))
             res = box.map(n_mid)(form.TM, form.r_midpoints, form.hand_positions(h, *form.midpoints))
@@ -419,10 +424,40 @@ class ForceRateCost(Family):
                 self._term(form, self.weight * ca.sum1(ca.sum2(ca.repmat(form.seg_h, 3, 1) * form.D[h][:, :-1] ** 2)))
 
 
+class BoxCentreCost(Family):
+    """Optional (not in the default ``PlannerParameters.costs``): box_centre_weight times, per
+    hand, the mean over the attitude samples of |(R^T (p - o) - p_bar) / epsilon|^2, Eq. 13's
+    residual scaled by the box's half extent (dimensionless). It keeps the grasps and the torso
+    path near the middle of the hands' boxes, instead of on their edges where Eq. 9 alone leaves
+    them (nothing else prices where a hand holds; drawn tasks' plans step a hand backwards and
+    then 0.3-0.4 m forwards, edge to edge): a plan on the box's edge leaves no room for an executed
+    torso that lags it. Measured (2026-12-18, the expert of
+    :data:`baselines.expert.rollout.DEFAULT_EXPERT`, StartKick): on the first 30 ``test`` tasks
+    the expert reached 20 goals with it (weight 10) against 12 without; on the built-in crawls,
+    whose plans the expert's settings were chosen on, its success fell from 0.95 / 0.95 to
+    0.20 / 0.50 (along_rail / multi_rail, seeds 1000..1019; weight 2: 0.10 / 0.20), so it is off
+    by default."""
+
+    name = "box_centre"
+    kind = "cost"
+
+    parameters = {"weight": "prm.box_centre_weight", "half_extent_m": "robot.workspace_half_extent_m",
+                  "com_offset_B": "robot.com_offset_B", "p_bar_B": "robot.p_bar_B"}
+
+    def build(self, form):
+        n_th = form.TH.shape[1]
+        scale = ca.repmat(ca.DM(1.0 / np.asarray(self.half_extent_m, float)), 1, n_th)
+        for h in HANDS:
+            res = box_function(self.com_offset_B, self.p_bar_B[h]).map(n_th)(
+                form.TH, form.r_samples, form.hand_positions(h, *form.samples))
+            self._term(form, self.weight / n_th * ca.sumsqr(res * scale))
+
+
 CONSTRAINTS = {c.name: c for c in (BoundaryConditions, GraspOnGraspable, NoForceInSwing, SwingConstraint,
                                    PhaseDurations, Dynamics, WorkspaceBox, SafetyDistance, RailClearance, ForceLimits)}
 """The constraint families by name (the factory of ``PlannerParameters.constraints``)."""
-COSTS = {c.name: c for c in (Eq9Cost, ForceRegularization, AngularMomentumCost, SwingLiftCost, ForceRateCost)}
+COSTS = {c.name: c for c in (Eq9Cost, ForceRegularization, AngularMomentumCost, SwingLiftCost, ForceRateCost,
+                           BoxCentreCost)}
 """The cost families by name (the factory of ``PlannerParameters.costs``)."""
 
 

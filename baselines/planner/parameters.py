@@ -99,6 +99,11 @@ class PlannerParameters:
     box_margin_m: float = 0.01
     """Eq. 13's box is shrunk by this much at the samples so that it holds between them too."""
 
+    box_centre_weight: float = 10.0
+    """Weight of the optional box_centre cost family (used only when ``costs`` lists it): the
+    mean squared Eq. 13 residual over the box's half extent, per hand (see
+    :class:`baselines.planner.families.BoxCentreCost` for what it measured)."""
+
     safety_margin_m: float = 0.005
     """Eq. 20's safety distance is raised by this much at the samples (holds between them too)."""
 
@@ -215,7 +220,7 @@ class PlannerParameters:
                      "replan_max_cpu_time_s", "replan_acceptable_constr_viol_tol", "replan_mu_init", "tol",
                      "acceptable_tol", "check_dt_s", "violation_tol", "double_support_min_s"):
             pos(name)
-        for name in ("mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "swing_lift_weight", "rail_end_margin_m", "box_margin_m", "safety_margin_m"):
+        for name in ("mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "swing_lift_weight", "rail_end_margin_m", "box_margin_m", "box_centre_weight", "safety_margin_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v >= 0):
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be a number >= 0, got {v!r}")
