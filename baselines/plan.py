@@ -10,6 +10,24 @@ results/planner/<scenario>[_N<n>]); a DIR holding an earlier output is refused u
 refused in one line (exit status 2) before anything is built. Exit status 0 on success, 1 when no
 plan was found (DIR/summary.json says why). A progress bar counts the candidates' builds and
 solves on a terminal (``--quiet``: none).
+
+summary.json, besides the run's facts (success, reason, times, iterations, attempts, command):
+
+- ``status``: one of
+  an IPOPT return status name (``Solve_Succeeded``, ``Solved_To_Acceptable_Level``,
+  ``Infeasible_Problem_Detected``, ``Maximum_CpuTime_Exceeded``, ``Maximum_Iterations_Exceeded``,
+  ``Restoration_Failed``, ``Invalid_Option``, ...): of the solve that produced the plan, or, when
+  no plan was found, of the last attempted solve;
+  ``"dense_check_failed"``: no plan, and the last solve converged but its plan failed the dense check;
+  ``"solver_error"``: no plan, and IPOPT raised in the last attempt;
+  ``"refused"``: no plan, and the task was refused before any NLP was solved (``reason`` says why).
+- ``n_variables``, ``n_constraints``: the NLP's sizes (of the last attempted NLP when no plan
+  was found; null when none was).
+- ``final_position_error_m``, ``final_yaw_error_rad``: the returned polynomials' torso origin and
+  yaw at T against the goal (:meth:`baselines.planner.trajectory.Plan.final_errors`); null when no plan.
+- ``grasps``: per hand, the list of its grasps in order, each {``t_start_s``, ``t_end_s``,
+  ``graspable_id`` (rail index in the scenario's handrails, -1 for the surface), ``point_W``
+  (m, world)}; null when no plan.
 """
 from __future__ import annotations
 
@@ -69,6 +87,35 @@ def planner_progress(quiet: bool = False):
         bar.close()
 
 
+def result_status(res) -> str:
+    """summary.json's ``status`` of a :class:`baselines.planner.solve.PlanResult` (the values
+    are listed in this module's docstring)."""
+    if res.success and res.plan is not None:
+        return str(res.plan.status["solver_status"])
+    if not res.attempts:
+        return "refused"
+    last = str(res.attempts[-1]["status"])
+    if " but dense check failed" in last:
+        return "dense_check_failed"
+    if last.startswith("solver error"):
+        return "solver_error"
+    return last.split()[0] if last.split() else "unknown"
+
+
+def result_facts(res) -> dict:
+    """summary.json's ``status``, ``n_variables``, ``n_constraints``, ``final_position_error_m``,
+    ``final_yaw_error_rad`` and ``grasps`` of a PlanResult (null where there is none)."""
+    src = res.plan.status if res.success and res.plan is not None else (res.attempts[-1] if res.attempts else {})
+    out = {"status": result_status(res),
+           "n_variables": src.get("n_variables"), "n_constraints": src.get("n_constraints"),
+           "final_position_error_m": None, "final_yaw_error_rad": None, "grasps": None}
+    if res.success and res.plan is not None:
+        out.update(res.plan.final_errors())
+        out["grasps"] = {h: [{k: row[k] for k in ("t_start_s", "t_end_s", "graspable_id", "point_W")} for row in rows]
+                         for h, rows in res.plan.grasp_schedule().items()}
+    return out
+
+
 @cli.command(PROG, user_errors=(PlannerParameterError,))
 def main(argv=None) -> int:
     """Parse arguments, plan, write outputs; returns the exit status."""
@@ -96,6 +143,7 @@ def main(argv=None) -> int:
                "success": res.success, "reason": res.reason, "total_time_s": res.total_time_s,
                "solve_time_s": res.solve_time_s, "iterations": res.iterations, "attempts": res.attempts,
                "command": f"{PROG} " + " ".join(argv if argv is not None else sys.argv[1:])}
+    summary.update(result_facts(res))
     with cli.atomic_dir(out, args.overwrite) as tmp:
         if res.plan is not None and res.success:
             viol = res.plan.violations()

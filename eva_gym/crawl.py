@@ -172,7 +172,7 @@ class EvaCrawlEnv(EvaHandrailEnv):
         for i in range(POOL_RAILS):
             g, (ga, gb) = self._rail_geom[i], self._stanchion_geom[i]
             if i < len(sc.handrails):
-                a, b = sc.handrails[i].axis_W(sc.surface)
+                a, b = sc.handrails[i].endpoints_W(sc.surface)
             else:
                 a, b = np.array([100.0 + 3 * i, 0.0, _PARK_Z_M]), np.array([101.0 + 3 * i, 0.0, _PARK_Z_M])
             half = 0.5 * float(np.linalg.norm(b - a))

@@ -395,7 +395,7 @@ class EvaHandrailEnv(gym.Env):
     def _check_task(self, scenario: Scenario) -> Scenario:
         """A scenario this env can run (raises ScenarioError naming the field otherwise)."""
         if self.task.name == "pose":
-            if not scenario.graspables:
+            if not scenario.n_graspables:
                 raise ScenarioError(f"{scenario.name}: nothing graspable (no handrails, surface not graspable)")
             ok = goal_graspables(scenario, robot_info())
             if not any(ok.values()):  # success needs a hand holding at the goal

@@ -73,7 +73,7 @@ def graspable_arrays(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, bool]:
     is graspable."""
     rails = []
     for rail in scenario.handrails:
-        a, b = rail.axis_W(scenario.surface)
+        a, b = rail.endpoints_W(scenario.surface)
         ab = b - a
         rails.append([*a, *ab, 1.0 / float(ab @ ab), float(np.linalg.norm(ab))])
     surf = scenario.surface

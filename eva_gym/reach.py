@@ -68,7 +68,7 @@ def box_interval(a_W, b_W, o_W, R, p_bar_B, eps) -> tuple[float, float] | None:
 @functools.lru_cache(maxsize=64)
 def rail_axes(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     """The rails' axis endpoints (a, b), (n, 3) each, world, m (cached per scenario)."""
-    ab = [r.axis_W(scenario.surface) for r in scenario.handrails]
+    ab = [r.endpoints_W(scenario.surface) for r in scenario.handrails]
     A = np.array([x[0] for x in ab], float).reshape(-1, 3)
     B = np.array([x[1] for x in ab], float).reshape(-1, 3)
     A.flags.writeable = B.flags.writeable = False
@@ -80,7 +80,7 @@ def box_meets(scenario: Scenario, graspable: int, o_W, R, p_bar_B, eps) -> bool:
     plane) lies in the box ``|R^T (p - o) - p_bar| <= eps`` of a torso at (o, R)."""
     surf = scenario.surface
     if graspable != SURFACE_ID:
-        a, b = scenario.handrails[graspable].axis_W(surf)
+        a, b = scenario.handrails[graspable].endpoints_W(surf)
         return box_interval(a, b, o_W, R, p_bar_B, eps) is not None
     # the grasp plane crosses the box: its corners lie on both sides (or on it)
     n, base = surf.grasp_plane()

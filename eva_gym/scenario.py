@@ -181,7 +181,7 @@ class Handrail:
     def length(self) -> float:
         return float(np.hypot(self.end[0] - self.start[0], self.end[1] - self.start[1]))
 
-    def axis_W(self, surface: Surface) -> tuple[np.ndarray, np.ndarray]:
+    def endpoints_W(self, surface: Surface) -> tuple[np.ndarray, np.ndarray]:
         """World-frame endpoints (a, b) of the rail's axis, m."""
         pts = []
         for x, y in (self.start, self.end):
@@ -192,7 +192,7 @@ class Handrail:
         """The point of the rail's axis nearest to ``p_W`` (world, m) and its arc length from the
         rail's start, m (:func:`eva_gym.latch.nearest_graspable`, a grasp's arc length in
         :mod:`eva_gym.episodes`; :mod:`eva_gym.kernels` compiles the same formula)."""
-        a, b = self.axis_W(surface)
+        a, b = self.endpoints_W(surface)
         ab = b - a
         t = float(np.clip(np.dot(np.asarray(p_W, dtype=float) - a, ab) / np.dot(ab, ab), 0.0, 1.0))
         return a + t * ab, t * float(np.linalg.norm(ab))
@@ -329,7 +329,8 @@ class Scenario:
 
     # ------------------------------------------------------------------ queries
     @property
-    def graspables(self) -> int:
+    def n_graspables(self) -> int:
+        """How many graspables the task has: its rails, plus the surface when it is graspable."""
         return len(self.handrails) + (1 if self.surface.graspable else 0)
 
 

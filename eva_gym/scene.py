@@ -100,7 +100,7 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
     # body's bounding volume is the geom's own, which it can update (a static world body's
     # bounding-volume tree is built at compile time)
     for i, rail in enumerate(scenario.handrails):
-        a, b = rail.axis_W(surf)
+        a, b = rail.endpoints_W(surf)
         body = world.add_body(name=body_name(rail_geom_name(i)), mocap=True, pos=(a + b) / 2.0, quat=_quat_z_to(b - a))
         body.add_geom(name=rail_geom_name(i), type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                       size=[RAIL_RADIUS_M, float(np.linalg.norm(b - a)) / 2.0, 0], material="handrail",
@@ -200,7 +200,7 @@ def rails_under_torso(scenario: Scenario, robot: RobotInfo) -> list[int]:
     a = robot.torso_position_W(scenario.start, scenario.surface)
     b = robot.torso_position_W(scenario.goal, scenario.surface)
     reach = float(robot.torso_half_extent_B[1]) + RAIL_RADIUS_M + TORSO_CORRIDOR_SLACK_M
-    return [i for i, r in enumerate(scenario.handrails) if _segment_distance_2d(a, b, *r.axis_W(scenario.surface)) < reach]
+    return [i for i, r in enumerate(scenario.handrails) if _segment_distance_2d(a, b, *r.endpoints_W(scenario.surface)) < reach]
 
 
 def torso_floor_z(scenario: Scenario, robot: RobotInfo) -> float:
@@ -209,7 +209,7 @@ def torso_floor_z(scenario: Scenario, robot: RobotInfo) -> float:
 
     A global bound, not a local one: the planner's Eq. 20 family bounds the height over the
     surface only, and a torso that dips over a rail strikes it (the env's ``collision``)."""
-    tops = [max(p[2] for p in scenario.handrails[i].axis_W(scenario.surface)) + RAIL_RADIUS_M
+    tops = [max(p[2] for p in scenario.handrails[i].endpoints_W(scenario.surface)) + RAIL_RADIUS_M
             for i in rails_under_torso(scenario, robot)]
     if not tops:
         return -np.inf

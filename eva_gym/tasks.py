@@ -54,7 +54,7 @@ def reach_scenario() -> Scenario:
     y = right.start[1] - REACH_RAIL_OFFSET_M
     rails = [Handrail(left.start, left.end, REACH_STANDOFF_M),
              Handrail((right.start[0], y), (right.end[0], y), REACH_STANDOFF_M)]
-    z = rails[0].axis_W(base.surface)[0][2] + robot_info().nominal_hand_drop_m  # nominal hand on the rail
+    z = rails[0].endpoints_W(base.surface)[0][2] + robot_info().nominal_hand_drop_m  # nominal hand on the rail
     start = (*base.start.xy.tolist(), z)
     return base.replace(
         name="reach",

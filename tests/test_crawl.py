@@ -26,7 +26,7 @@ def test_each_reset_draws_a_new_task_on_the_same_model():
         names.add(u.scenario.name)
         # the placed rails are where the scenario says, in the model the physics runs
         for i, rail in enumerate(u.scenario.handrails):
-            a, b = rail.axis_W(u.scenario.surface)
+            a, b = rail.endpoints_W(u.scenario.surface)
             g = model.geom(f"handrail_{i}").id
             assert np.allclose(u.data.geom_xpos[g], 0.5 * (a + b), atol=1e-9)
             assert model.geom_size[g][1] == pytest.approx(0.5 * np.linalg.norm(b - a))
@@ -76,7 +76,7 @@ def test_rail_map_and_goal_in_the_torso_frame():
     assert mask.tolist() == [1.0] * min(n, RAIL_MAP_K) + [0.0] * (RAIL_MAP_K - min(n, RAIL_MAP_K))
     rm = obs[st["rail_map_B"]].reshape(RAIL_MAP_K, 6)
     world = [tuple(np.round(R @ e + p, 6)) for row in rm[mask > 0] for e in (row[:3], row[3:])]
-    axes = {tuple(np.round(q, 6)) for r in u.scenario.handrails for q in r.axis_W(u.scenario.surface)}
+    axes = {tuple(np.round(q, 6)) for r in u.scenario.handrails for q in r.endpoints_W(u.scenario.surface)}
     assert set(world) <= axes and len(world) == 2 * min(n, RAIL_MAP_K)
     # sorted by the segment's distance to the torso origin (the origin of the torso frame)
     def seg_dist(a, b):

@@ -294,3 +294,15 @@ def test_box_centre_cost_jacobian_matches_central_differences(centred):
 def test_box_centre_weight_is_checked():
     with pytest.raises(PlannerParameterError, match="box_centre_weight"):
         PlannerParameters(box_centre_weight=-1.0)
+
+
+def test_final_hold_floors_the_last_interval_only():
+    form = _build()
+    held = _build(prm=PlannerParameters(final_hold_min_s=0.8))
+    cols = form.nlp.slices["dT"]
+    lb, lb_held = form.bounds()[0][cols], held.bounds()[0][cols]
+    assert form.tl.intervals[-1].kind == "double"
+    assert lb_held[-1] == pytest.approx(0.8) and lb[-1] == pytest.approx(PRM.double_support_min_s)
+    np.testing.assert_array_equal(lb_held[:-1], lb[:-1])
+    with pytest.raises(PlannerParameterError, match="final_hold_min_s"):
+        PlannerParameters(final_hold_min_s=-0.1)

@@ -9,7 +9,7 @@ import pytest
 
 from baselines.planner import constraints as C
 from baselines.planner.parameters import PlannerParameterError, PlannerParameters
-from baselines.planner.plan import Plan
+from baselines.planner.trajectory import Plan
 from baselines.planner.solve import plan_scenario
 from baselines.planner.variables import (HANDS, Timeline, hermite_weights, momentum_basis, momentum_weights,
                                          torso_linear_at)
@@ -160,7 +160,7 @@ def test_dense_attitude_check_matches_the_numpy_rk4_of_thdot(n_steps):
     """The CasADi RK4 of the 1 ms attitude check (chunks of _DRIFT_CHUNK steps, the last one
     padded) is the same integration as one written with _thdot on numpy arrays (the model's
     rotation and Euler-rate functions), to rounding: within one chunk and across chunks."""
-    from baselines.planner import plan as P
+    from baselines.planner import trajectory as P
 
     rng = np.random.default_rng(3)
     t = np.cumsum(np.concatenate([[0.0], rng.uniform(0.5e-3, 1.5e-3, n_steps)]))
@@ -188,7 +188,7 @@ def test_dense_attitude_check_matches_the_numpy_rk4_of_thdot(n_steps):
 
 def test_batched_attitude_rates_and_cross_match_the_plain_ones():
     """The Plan's batched Euler rates and cross product are _thdot and np.cross, row by row."""
-    from baselines.planner import plan as P
+    from baselines.planner import trajectory as P
 
     rng = np.random.default_rng(0)
     th, L = rng.normal(0.0, 0.4, (60, 3)), rng.normal(0.0, 2.0, (60, 3))
@@ -219,6 +219,48 @@ def test_cli_writes_plan_summary_and_figures(tmp_path):
     assert main(["consistency", "--out", str(tmp_path)]) == 0
     for f in ("plan.npz", "plan.json", "summary.json", "torso.png", "hands.png", "accelerations.png", "top_view.png"):
         assert (tmp_path / f).stat().st_size > 0, f
+    # the summary's solver facts, end errors and grasps (issue 23), against the written plan
+    import json
+
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    plan = Plan.load(tmp_path / "plan")
+    sc = plan.scenario
+    assert summary["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert summary["status"] == plan.status["solver_status"]
+    assert summary["n_variables"] == plan.status["n_variables"] > 0
+    assert summary["n_constraints"] == plan.status["n_constraints"] > 0
+    assert 0.0 <= summary["final_position_error_m"] < 1e-3
+    assert 0.0 <= summary["final_yaw_error_rad"] < 1e-3
+    assert {k: summary[k] for k in ("final_position_error_m", "final_yaw_error_rad")} == pytest.approx(plan.final_errors())
+    assert set(summary["grasps"]) == {"left", "right"}
+    rails = set(range(len(sc.handrails))) | {-1}
+    for h, rows in summary["grasps"].items():
+        assert len(rows) == sc.grasps_per_hand, h
+        for row, ref in zip(rows, plan.grasp_schedule()[h]):
+            assert set(row) == {"t_start_s", "t_end_s", "graspable_id", "point_W"}
+            assert 0.0 <= row["t_start_s"] < row["t_end_s"] <= sc.duration + 1e-9
+            assert row["graspable_id"] in rails and row["graspable_id"] == ref["graspable_id"]
+            assert row["point_W"] == pytest.approx(ref["point_W"]) and len(row["point_W"]) == 3
+        assert rows[0]["t_start_s"] == 0.0 and rows[-1]["t_end_s"] == pytest.approx(sc.duration)
+        assert all(a["t_end_s"] < b["t_start_s"] for a, b in zip(rows, rows[1:]))  # a swing between grasps
+
+
+def test_final_errors_measure_the_torso_origin_and_yaw_at_T(consistency_result):
+    # o = r(T) - R(rpy(T)) c against the goal's torso position, yaw wrapped: a plan whose goal
+    # is moved by 5 cm in x and 0.1 rad in yaw (plus a turn) ends that far from it
+    from eva_gym.robot import robot_info
+
+    plan = consistency_result.plan
+    e = plan.final_errors(robot_info())
+    assert e["final_position_error_m"] < 1e-3 and e["final_yaw_error_rad"] < 1e-3
+    g = plan.scenario.goal
+    moved = Plan(plan.scenario.replace(goal={"position": [g.position[0] + 0.05, *g.position[1:]],
+                                             "rpy": [g.rpy[0], g.rpy[1], g.rpy[2] + 0.1 + 2 * np.pi]}),
+                 plan.params, plan.timeline, plan.durations_s, plan.X, plan.TH, plan.substeps,
+                 plan.F, plan.D, plan.grasp_points_W, plan.grasp_ids, plan.lifts_W)
+    m = moved.final_errors()
+    assert m["final_position_error_m"] == pytest.approx(0.05, abs=1e-3)
+    assert m["final_yaw_error_rad"] == pytest.approx(0.1, abs=1e-3)
 
 
 # ----------------------------------------------------------------------------- infeasible tasks
@@ -268,13 +310,16 @@ def test_too_few_grasps_fails_with_reason():
 
 def test_nlp_infeasible_task_ends_within_cpu_bound():
     # One step per hand cannot carry the torso 0.6 m with a 0.15 m box: only IPOPT can tell.
-    prm = PlannerParameters(max_cpu_time_s=8.0, max_candidates=1)
+    # (With an 8 s bound it ran into the bound too, Maximum_CpuTime_Exceeded after 141 iterations.)
+    cpu_s = 2.0
+    prm = PlannerParameters(max_cpu_time_s=cpu_s, max_candidates=1)
     t0 = time.process_time()
     res = plan_scenario(load_scenario("along_rail").replace(grasps_per_hand=2), prm)
     assert not res.success and res.reason and res.attempts
     assert "Infeasible" in res.attempts[0]["status"] or "CpuTime" in res.attempts[0]["status"] or \
         "Iterations" in res.attempts[0]["status"] or "Restoration" in res.attempts[0]["status"]
-    assert time.process_time() - t0 < 8.0 + 15.0  # the CPU bound plus building the NLP
+    assert res.attempts[0]["solve_cpu_s"] < cpu_s + 1.0  # IPOPT itself stopped at its bound
+    assert time.process_time() - t0 < cpu_s + 15.0  # the CPU bound plus building the NLP
 
 
 def test_free_floating_start_is_refused_with_reason():
@@ -470,6 +515,9 @@ def test_cli_passes_the_linear_solver_and_writes_the_refusal(tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["success"] is False and summary["iterations"] == 0 and summary["attempts"] == []
     assert "linear_solver = 'ma86'" in summary["reason"]
+    assert summary["status"] == "refused"  # nothing ran: no NLP sizes, no end errors, no grasps
+    for k in ("n_variables", "n_constraints", "final_position_error_m", "final_yaw_error_rad", "grasps"):
+        assert k in summary and summary[k] is None, k
     assert not (tmp_path / "plan.npz").exists()
 
 
@@ -487,6 +535,13 @@ def test_solver_that_refuses_its_options_reports_no_iterations():
     (a,) = res.attempts
     assert a["status"].startswith("Invalid_Option") and "linear_solver = 'ma57'" in a["status"]
     assert a["iterations"] == 0 and res.iterations == 0 and a["worst_constraint"] == ""
+    # summary.json's facts of a failed attempt: its status word and its NLP's sizes, no errors
+    from baselines.plan import result_facts
+
+    facts = result_facts(res)
+    assert facts["status"] == "Invalid_Option"
+    assert facts["n_variables"] == a["n_variables"] > 0 and facts["n_constraints"] == a["n_constraints"] > 0
+    assert facts["final_position_error_m"] is None and facts["final_yaw_error_rad"] is None and facts["grasps"] is None
 
 
 def test_goal_yaw_is_the_nearest_turn_from_the_start():

@@ -32,7 +32,7 @@ def test_frozen_observation_statistics_do_not_move_and_pickle(tmp_path):
     import gymnasium as gym
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from train.demos import FrozenRunningMeanStd
+    from train.from_demos import FrozenRunningMeanStd
 
     venv = VecNormalize(DummyVecEnv([lambda: gym.make("EvaReach-v0")]), norm_reward=False)
     venv.seed(0)
@@ -69,8 +69,8 @@ def test_resolve_and_overrides():
 @pytest.mark.parametrize("algo,env_id,steps,extra", [
     ("ppo", "EvaReach-v0", 2048, {"n_steps": 512}),
     ("ppo", "EvaHandrail-v0", 2048, {"n_steps": 512}),
-    ("sac", "EvaReach-v0", 1500, {"learning_starts": 200}),
-    ("sac", "EvaHandrail-v0", 1500, {"learning_starts": 200}),
+    ("sac", "EvaReach-v0", 1500, {"learning_starts": 1000}),  # gradient steps on the last 500 steps (from 200:
+    ("sac", "EvaHandrail-v0", 1500, {"learning_starts": 1000}),  # on 1300, 2.5x the time for the same checks)
 ])
 def test_train_save_reload_evaluate(tmp_path, algo, env_id, steps, extra):
     out = train(RunSpec(algo, env_id, steps, seed=0, out=tmp_path / "run", overrides=extra,
@@ -134,7 +134,7 @@ def test_demos_can_keep_only_the_successful_episodes(tmp_path, monkeypatch):
     import minari
 
     from baselines.expert.demos import collect
-    from train.demos import load_transitions
+    from train.from_demos import load_transitions
 
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
     # with a large execution noise the reach expert fails some episodes (it records its clean actions)
@@ -154,11 +154,12 @@ def test_demos_can_keep_only_the_successful_episodes(tmp_path, monkeypatch):
 def test_sac_keeps_demos_in_replay_buffer(tmp_path, reach_demos):
     from stable_baselines3 import SAC
 
-    from train.demos import DemoReplayBuffer, load_transitions
+    from train.from_demos import DemoReplayBuffer, load_transitions
 
     demos = load_transitions(reach_demos)
     env = gym.make("EvaReach-v0")
-    model = SAC("MlpPolicy", env, buffer_size=len(demos) * 2 + 10, learning_starts=50, seed=0,
+    # learning_starts=550: 50 gradient steps still sample the buffer with its demos (550 took 13 s)
+    model = SAC("MlpPolicy", env, buffer_size=len(demos) * 2 + 10, learning_starts=550, seed=0,
                 replay_buffer_class=DemoReplayBuffer, replay_buffer_kwargs={"demos": demos}, device="cpu")
     model.learn(600)  # more than the free slots: the buffer wraps
     buf = model.replay_buffer
@@ -172,7 +173,8 @@ def test_behaviour_cloning_from_minari_beats_random(tmp_path, reach_demos, algo)
     out = train(RunSpec(algo, "EvaReach-v0", 1 if algo == "ppo" else 1, seed=0, out=tmp_path / algo,
                         demos=reach_demos, overrides={"bc_epochs": 300, "learning_starts": 10} if algo == "sac"
                         else {"bc_epochs": 60, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": 1e-6},
-                        eval_episodes=10, progress_bar=False))
+                        eval_freq=128, eval_episodes=10, progress_bar=False))  # at 0 and at the run's end (PPO:
+    # one rollout of 64 x 2 envs), not after every step as eval_freq = max(1 // 10, 1) did
     losses = json.loads((out / "bc_losses.json").read_text())
     assert losses[-1] < losses[0]
     cloned = json.loads((out / "evaluations.json").read_text())[0]["success_rate"]  # before any RL step
@@ -300,7 +302,7 @@ def test_finetune_callbacks_freeze_the_actor_then_pull_it_to_the_demos():
     import torch as th
     from stable_baselines3 import PPO, SAC
 
-    from train.demos import Transitions, _ppo_policy_parts, make_finetune_callbacks
+    from train.from_demos import Transitions, _ppo_policy_parts, make_finetune_callbacks
 
     env = gym.make("EvaReach-v0")
     rng = np.random.default_rng(0)

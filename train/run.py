@@ -105,7 +105,7 @@ def train(spec: RunSpec) -> Path:
 
     demos = None
     if spec.demos:
-        from train.demos import load_transitions
+        from train.from_demos import load_transitions
 
         demos = load_transitions(spec.demos, str(cfg.get("bc_episodes", "all")))  # fail early, before building anything
 
@@ -134,7 +134,7 @@ def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timest
         algo_kwargs = {k: v for k, v in cfg.items() if k in ALGO_KEYS[spec.algo]}
         Algo = {"ppo": PPO, "sac": SAC}[spec.algo]
         if spec.algo == "sac" and demos is not None:
-            from train.demos import DemoReplayBuffer
+            from train.from_demos import DemoReplayBuffer
 
             algo_kwargs["replay_buffer_class"] = DemoReplayBuffer
             algo_kwargs["replay_buffer_kwargs"] = {"demos": demos}
@@ -142,19 +142,19 @@ def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timest
                      verbose=spec.verbose, device="cpu", **algo_kwargs)
 
         if demos is not None:
-            from train.demos import behaviour_clone
+            from train.from_demos import behaviour_clone
 
             bc_losses = behaviour_clone(model, demos, epochs=int(cfg.get("bc_epochs", 20)),
                                         batch_size=int(cfg.get("bc_batch_size", 256)),
                                         lr=float(cfg.get("bc_learning_rate", 1e-3)), vecnormalize=vecnorm, seed=spec.seed)
             (out / "bc_losses.json").write_text(json.dumps(bc_losses))
             if vecnorm is not None and cfg.get("bc_freeze_obs_normalization", False):
-                from train.demos import FrozenRunningMeanStd
+                from train.from_demos import FrozenRunningMeanStd
 
                 vecnorm.obs_rms = FrozenRunningMeanStd.of(vecnorm.obs_rms)
         finetune = []
         if demos is not None and (cfg.get("bc_critic_warmup_steps") or cfg.get("bc_interleave_batches")):
-            from train.demos import make_finetune_callbacks
+            from train.from_demos import make_finetune_callbacks
 
             finetune = make_finetune_callbacks(model, demos, vecnorm, int(cfg.get("bc_critic_warmup_steps", 0)),
                                                int(cfg.get("bc_interleave_batches", 0)),

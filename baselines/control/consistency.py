@@ -49,7 +49,7 @@ import numpy as np
 import pinocchio as pin
 
 from baselines.control.dynamics import FreeFloatingDynamics
-from baselines.planner.plan import Plan
+from baselines.planner.trajectory import Plan
 from eva_gym.pin_model import build_pinocchio_model, q_mj_to_pin, v_mj_to_pin
 from eva_gym.robot import RobotInfo, grasp_site, matrix_to_rpy, robot_info, rpy_to_matrix, rpy_to_quat_wxyz
 from eva_gym.scenario import HANDS

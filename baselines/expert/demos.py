@@ -7,7 +7,7 @@ rolls the env's expert out (:class:`baselines.expert.PlanExpert` on the crawls,
 a random torso twist per seed, recorded in the env spec so ``dataset.recover_environment()``
 recreates the same env) and saves observations, actions, rewards, terminations, truncations and
 a fixed-shape subset of the infos (``INFO_KEYS``). Datasets go to ``MINARI_DATASETS_PATH`` (or
-``--root``). ``load_demos(dataset_id)`` loads one; ``train.demos.load_transitions`` reads them too.
+``--root``). ``load_demos(dataset_id)`` loads one; ``train.from_demos.load_transitions`` reads them too.
 An existing dataset of that id is refused unless ``--overwrite``, and replaced only once the new
 one is complete; a bad argument is refused in one line (exit status 2) before any episode. A
 progress bar counts the episodes on a terminal (``--quiet``: none).

@@ -1,4 +1,4 @@
-"""The expert: a planner's :class:`~baselines.planner.plan.Plan` executed by the env's own physics.
+"""The expert: a planner's :class:`~baselines.planner.trajectory.Plan` executed by the env's own physics.
 
 ``expert = PlanExpert(plan, env)`` gives ``action = expert(obs, info)`` in the env's default
 ``hand_target`` action space (per hand a grasp-site target in the torso frame on the Eq. 13 box,

@@ -117,7 +117,7 @@ def planner_result(scenario):
 
 
 def solved_plan(scenario):
-    """The solved :class:`~baselines.planner.plan.Plan` of any task (:func:`planner_result`'s plan;
+    """The solved :class:`~baselines.planner.trajectory.Plan` of any task (:func:`planner_result`'s plan;
     solved in process, results/ is not read)."""
     return planner_result(scenario).plan
 

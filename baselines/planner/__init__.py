@@ -7,7 +7,7 @@ listed families), solve (grasp-sequence search), plan (the result: sampling, den
 save/load), figures. CLI: ``python -m baselines.plan``.
 """
 from .parameters import PlannerParameterError, PlannerParameters
-from .plan import Plan
+from .trajectory import Plan
 from .solve import PlanResult, plan_scenario
 
 __all__ = ["Plan", "PlanResult", "PlannerParameterError", "PlannerParameters", "plan_scenario"]

@@ -10,12 +10,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from eva_gym.latch import SURFACE_ID  # noqa: F401  (re-exported: the planner's graspable ids are the latch's)
 from eva_gym.scenario import Scenario
 
 from .variables import rot_matrix
-
-SURFACE_ID = -1
-"""Graspable id of the surface itself (Sec. V.A.4); rails are 0..r-1 in scenario order."""
 
 
 # ----------------------------------------------------------------------------- graspables
@@ -52,7 +50,7 @@ class Graspable:
 
 def graspables(scenario: Scenario) -> list[Graspable]:
     """Rails of the scenario (ids 0..r-1), plus the surface (id -1) when it is graspable."""
-    out = [Graspable(i, *rail.axis_W(scenario.surface)) for i, rail in enumerate(scenario.handrails)]
+    out = [Graspable(i, *rail.endpoints_W(scenario.surface)) for i, rail in enumerate(scenario.handrails)]
     if scenario.surface.graspable:
         out.append(Graspable(SURFACE_ID))
     return out

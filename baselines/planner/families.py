@@ -174,7 +174,8 @@ class PhaseDurations(Family):
     name = "durations"
 
     parameters = {"swing_min_s": "prm.swing_min_s", "swing_max_s": "prm.swing_max_s",
-                  "double_support_min_s": "prm.double_support_min_s", "sample_dt_s": "prm.sample_dt_s"}
+                  "double_support_min_s": "prm.double_support_min_s", "sample_dt_s": "prm.sample_dt_s",
+                  "final_hold_min_s": "prm.final_hold_min_s"}
 
     def build(self, form):
         tl, T = form.tl, form.sc.duration
@@ -182,6 +183,8 @@ class PhaseDurations(Family):
         n_sub = np.array([iv.n_sub for iv in tl.intervals])
         single = {k0 for _, _, k0, k1 in tl.swings() if k0 == k1}
         lb = np.array([self.swing_min_s if k in single else self.double_support_min_s for k in range(len(kinds))])
+        if kinds[-1] == "double":  # the crawl ends held at the goal for at least final_hold_min_s
+            lb[-1] = max(lb[-1], self.final_hold_min_s)
         ub = np.minimum(np.array([self.swing_max_s if kd == "swing" else T for kd in kinds]),
                         n_sub * form.substeps * 2.0 * self.sample_dt_s)
         self._bound(form, "dT", np.arange(tl.n_intervals), lb, np.maximum(ub, lb))

@@ -74,6 +74,13 @@ class PlannerParameters:
     double_support_min_s: float = 0.1
     """Lower bound on every interval in which both hands hold (may be near zero: the paper lets
     phases overlap freely; a small floor keeps the sub-segments from degenerating)."""
+    final_hold_min_s: float = 0.0
+    """Floor on the last interval (both hands holding at the goal), s; 0: double_support_min_s
+    alone. Eq. 9 pulls the last swing late, so a plan's last grasp lands 0.2 s before T: an
+    executed torso that lags has no time left to settle. Measured (2026-12-18, the expert's
+    DEFAULT_EXPERT, StartKick, seeds 1000..1019) with the box_centre cost on: along_rail 0.95
+    at 0.8 s against 0.20 at 0; multi_rail 0.15 against 0.50; on the first 30 test-suite tasks 17
+    reached against 20 (box_centre alone). Off by default (the default NLP is unchanged)."""
     swing_min_s: float = 0.25
     """Floor on a swing's duration. With free durations and nothing else costing a swing,
     swings collapse to their bound, so the real bound is swing_speed_max_mps."""
@@ -220,7 +227,7 @@ class PlannerParameters:
                      "replan_max_cpu_time_s", "replan_acceptable_constr_viol_tol", "replan_mu_init", "tol",
                      "acceptable_tol", "check_dt_s", "violation_tol", "double_support_min_s"):
             pos(name)
-        for name in ("mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "swing_lift_weight", "rail_end_margin_m", "box_margin_m", "box_centre_weight", "safety_margin_m"):
+        for name in ("mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "swing_lift_weight", "rail_end_margin_m", "box_margin_m", "box_centre_weight", "final_hold_min_s", "safety_margin_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v >= 0):
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be a number >= 0, got {v!r}")

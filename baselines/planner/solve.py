@@ -29,7 +29,7 @@ from eva_gym.reach import goal_graspables, goal_unreachable
 from . import constraints as C
 from .formulation import Boundary, Candidate, Formulation, linear_solver_problem, seed_durations
 from .parameters import PlannerParameters
-from .plan import Plan
+from .trajectory import Plan
 from .variables import HANDS, Timeline
 
 START_ON_GRASPABLE_TOL_M = 0.01
@@ -169,7 +169,8 @@ def _min_duration(sc: Scenario, prm: PlannerParameters) -> float:
     pairs = sc.grasps_per_hand - 1
     alternate = pairs * (2 * prm.swing_min_s + 2 * prm.double_support_min_s) + prm.double_support_min_s
     overlap = pairs * (prm.swing_min_s + 2 * prm.double_support_min_s) + prm.double_support_min_s
-    return min(alternate if o == "alternate" else overlap for o in prm.event_orders)
+    hold = max(0.0, prm.final_hold_min_s - prm.double_support_min_s)  # the last interval's longer floor
+    return hold + min(alternate if o == "alternate" else overlap for o in prm.event_orders)
 
 
 def plan_from_solution(sc: Scenario, prm: PlannerParameters, form: Formulation, sol, params=None) -> Plan:

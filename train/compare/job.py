@@ -95,6 +95,18 @@ def agent_steps(algo: str, env_id: str, budget: str, overrides: dict) -> int:
     return int(resolve(AGENT_ALGORITHMS[algo], env_id, demos=algo == "ppo_bc")["n_timesteps"])
 
 
+def run_length(algo: str, env_id: str, steps: int) -> int:
+    """The env steps an agent's training of ``steps`` really runs: PPO collects whole rollouts
+    (n_steps x n_envs of today's YAML), so it runs ``steps`` rounded up to one; SAC runs ``steps``."""
+    if AGENT_ALGORITHMS[algo] != "ppo":
+        return steps
+    from train.config import resolve
+
+    cfg = resolve("ppo", env_id, demos=algo == "ppo_bc")
+    rollout = int(cfg["n_steps"]) * int(cfg.get("n_envs", 1))
+    return -(-steps // rollout) * rollout
+
+
 def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path, demos: str | None = None) -> dict:
     """Train the agent (from ``demos`` for ppo_bc), or reuse a finished run with the same steps,
     dataset and hyperparameters (today's train/hyperparams); returns its facts and policy."""
@@ -105,7 +117,10 @@ def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path, demo
     if not reused:
         small = steps <= 50_000
         # periodic evaluation is the learning curve; a small run only needs its start and end points
-        train(RunSpec(AGENT_ALGORITHMS[algo], env_id, steps, seed, run_dir, demos, eval_freq=steps if small else max(steps // 10, 1),
+        # (the run's real end: an eval_freq of `steps` evaluated PPO every `steps` inside its whole
+        # rollouts, 10 times for 200 steps of a 2048-step rollout)
+        train(RunSpec(AGENT_ALGORITHMS[algo], env_id, steps, seed, run_dir, demos,
+                      eval_freq=run_length(algo, env_id, steps) if small else max(steps // 10, 1),
                       eval_episodes=2 if small else 10, progress_bar=False, overwrite=True))
     model, vecnorm, cfg = load_run(run_dir)
     act = sb3_policy(model, vecnorm)

@@ -84,13 +84,13 @@ def draw_paths(env_id: str, res: dict, seeds: list[int], policies: list[str], ou
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from baselines.planner.plan import rot_matrices
+    from baselines.planner.trajectory import rot_matrices
 
     plan = res["plan"]
     sc = plan.scenario
     fig, ax = plt.subplots(figsize=(7.5, 5.5))
     for i, rail in enumerate(sc.handrails):
-        a, b = rail.axis_W(sc.surface)
+        a, b = rail.endpoints_W(sc.surface)
         ax.plot([a[0], b[0]], [a[1], b[1]], "-", color="0.75", lw=6, solid_capstyle="round", zorder=0)
         ax.text(a[0], a[1] + 0.03, f"rail {i}", fontsize=7, color="0.4")
     S = plan.sample_rate(100.0)

@@ -393,6 +393,27 @@ class Plan:
                 "dynamics_angular_momentum_defect_Nms": dL, "dynamics_attitude_drift_rad": err,
                 "final_angular_velocity_radps": float(np.linalg.norm(w_end))}
 
+    def final_errors(self, robot: RobotInfo | None = None) -> dict:
+        """How far the returned polynomials end from the scenario's goal, at t = T.
+
+        The plan's torso origin at T is o = r(T) - R(rpy(T)) c (c = ``robot.com_offset_B``, r and
+        rpy from :meth:`sample`); against the goal torso position
+        (``robot.torso_position_W(goal, surface)``) and goal yaw. Returns
+        {"final_position_error_m": |o - goal| (m), "final_yaw_error_rad":
+        :func:`eva_gym.episodes.yaw_error_rad` of the plan's yaw at T against the goal yaw (rad)}.
+        ``robot``: default this plan's own :class:`RobotInfo`.
+        """
+        from eva_gym.episodes import yaw_error_rad
+
+        rb = robot or self.robot
+        sc = self.scenario
+        S = self.sample(np.array([self.duration_s]))
+        rpy = S["rpy"][0]
+        o = S["r"][0] - rot_matrix(rpy, np) @ rb.com_offset_B
+        goal = rb.torso_position_W(sc.goal, sc.surface)
+        return {"final_position_error_m": float(np.linalg.norm(o - goal)),
+                "final_yaw_error_rad": yaw_error_rad(float(rpy[2]), float(sc.goal.yaw))}
+
     def max_constraint_violation(self, dt_s: float | None = None) -> float:
         """The largest entry of :meth:`violations` (mixed units; each is compared with violation_tol)."""
         return float(max(self.violations(dt_s).values()))
