@@ -21,6 +21,10 @@ Keys (``python -m benchmarks --only family``):
   slip, no env failure); ``family_expert_failures``: the episodes that did not, per failure class
   (:func:`baselines.expert.rollout.failure_class`; ``missed_grasp`` there: a grasp missed or latched
   more than 2 cm off its planned point, and the goal not reached).
+- ``python -m benchmarks.family [--per-level N] [--costs NAME ...] [--final-hold S]``: the
+  planner and expert figures alone with a planner variant (optional cost families such as
+  ``box_centre`` added, ``final_hold_min_s``), as JSON: the levers of issue 21, measured by one
+  command.
 - ``labelled_episodes_per_min`` (full only): ``baselines.expert.labelling.run`` on EvaCrawl-v0 with 1
   and 2 Ray workers (embedded Ray, fresh workers: their solver builds included), 4 episodes each.
 """
@@ -35,6 +39,8 @@ import gymnasium as gym
 import numpy as np
 
 import eva_gym  # noqa: F401
+from baselines.planner.parameters import PlannerParameterError
+from eva_gym.cli import command
 
 
 def _hold(env):
@@ -81,19 +87,30 @@ def env_figures(quick: bool) -> dict:
             "crawl_to_handrail_step_ratio": statistics.median([a / b for a, b in zip(same, r)])}
 
 
-def family_figures(per_level: int) -> dict:
+def family_figures(per_level: int, planner_params=None, progress=None) -> dict:
+    """The planner's and the expert's figures on the first ``per_level`` test tasks of each level;
+    ``planner_params``: a PlannerParameters other than the default (e.g. an optional cost family
+    on), with which every task is planned (:func:`baselines.planner.solve.plan_scenario`) and then
+    executed by the default expert; ``progress(k, n, line)`` after each task."""
     from baselines.expert.perturb import StartKick
     from baselines.expert.rollout import FAILURE_CLASSES, plan_for, rollout
+    from baselines.planner.solve import plan_scenario
     from eva_gym.suites import load_suite
 
     tasks = load_suite("test", 3 * per_level)
     plan_ok, plan_s, exp_ok, fails = {}, [], {}, {c: 0 for c in FAILURE_CLASSES}
     for k, task in enumerate(tasks):
         t = time.perf_counter()
-        res = plan_for(task.scenario)
+        res = plan_for(task.scenario) if planner_params is None else plan_scenario(task.scenario, planner_params)
         plan_s.append(time.perf_counter() - t)
         plan_ok.setdefault(task.level, []).append(res.success)
-        m = rollout("EvaHandrail-v0", seed=1000 + k, scenario=task.scenario, wrappers=(StartKick,)).metrics
+        if res.success or planner_params is None:  # the default planner's failure: rollout reports it
+            m = rollout("EvaHandrail-v0", seed=1000 + k, scenario=task.scenario, wrappers=(StartKick,),
+                        plan=res.plan if res.success else None).metrics
+        else:
+            m = {"reached": False, "failure_class": "plan_failed"}
+        if progress is not None:
+            progress(k, len(tasks), f"level {task.level}: {'reached' if m['reached'] else m['failure_class']}")
         exp_ok.setdefault(task.level, []).append(m["reached"])
         if not m["reached"]:
             fails[m["failure_class"]] = fails.get(m["failure_class"], 0) + 1
@@ -126,3 +143,54 @@ def run(quick: bool = False) -> dict:
     if not quick:
         figures.update(labelling_figures())
     return figures
+
+
+PROG = "python -m benchmarks.family"
+
+
+def _run(argv=None) -> int:
+    """``python -m benchmarks.family [--per-level N] [--costs NAME ...] [--final-hold S]``: the
+    family figures with a planner variant (the optional cost families added to the default list,
+    a final hold), printed as JSON."""
+    import dataclasses
+    import json
+
+    from baselines.planner.families import COSTS
+    from baselines.planner.parameters import PlannerParameters
+    from eva_gym.cli import ArgumentParser
+    from eva_gym.cli import progress as bar
+
+    p = ArgumentParser(prog=PROG, description=_run.__doc__.splitlines()[0])
+    p.add_argument("--per-level", type=int, default=10, help="test tasks per level (default 10)")
+    p.add_argument("--costs", nargs="*", default=[], choices=sorted(COSTS), metavar="NAME",
+                   help=f"cost families to add to the default list (one of {', '.join(sorted(COSTS))})")
+    p.add_argument("--final-hold", type=float, default=None, help="PlannerParameters.final_hold_min_s, s")
+    args = p.parse_args(argv)
+    if args.per_level < 1:
+        p.error(f"--per-level: expected an integer >= 1, got {args.per_level}")
+    prm = PlannerParameters()
+    over = {}
+    if args.costs:
+        over["costs"] = prm.costs + tuple(c for c in args.costs if c not in prm.costs)
+    if args.final_hold is not None:
+        over["final_hold_min_s"] = args.final_hold
+    prm = dataclasses.replace(prm, **over) if over else None  # PlannerParameters checks the values
+    b = bar(total=3 * args.per_level, desc="family", unit="task")
+
+    def step(k, n, line):
+        b.update(1)
+        b.set_postfix_str(line, refresh=False)
+
+    out = family_figures(args.per_level, prm, step)
+    b.close()
+    out["planner_overrides"] = {k: list(v) if isinstance(v, tuple) else v for k, v in over.items()}
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+main = command(PROG, user_errors=(PlannerParameterError,))(_run)
+"""The command line (a user error: one line, exit status 2)."""
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

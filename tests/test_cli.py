@@ -425,3 +425,11 @@ def test_rl_zoo3_enjoy_imports_from_our_extras():
     import importlib
 
     importlib.import_module("rl_zoo3.enjoy")
+
+
+def test_family_benchmark_cli_refuses_bad_input(capsys):
+    import benchmarks.family as fam
+
+    for argv, says in ((["--per-level", "0"], "--per-level"), (["--costs", "nope"], "--costs"),
+                       (["--final-hold", "-1"], "final_hold_min_s"), (["--per-level", "x"], "--per-level")):
+        refused(capsys, fam.main, fam.PROG, argv, says)
