@@ -213,6 +213,26 @@ def test_dense_check_catches_a_grasp_off_its_rail_and_a_force_over_the_limit(con
     assert big.violations()["force_limit_N"] > 100.0
 
 
+def test_dense_check_measures_the_hands_height_from_the_rails_not_the_surfaces_standoff(consistency_result):
+    # the consistency rails stand 0.05 m off a non-graspable surface; a surface standoff above that
+    # (a setting for surface grasps) does not move the rails, nor the height the hands grasp at
+    import dataclasses
+
+    plan = consistency_result.plan
+    sc = plan.scenario
+    assert not sc.surface.graspable and all(r.standoff == pytest.approx(0.05) for r in sc.handrails)
+    raised = dataclasses.replace(sc, surface=dataclasses.replace(sc.surface, standoff=0.09))
+    other = Plan(raised, plan.params, plan.timeline, plan.durations_s, plan.X, plan.TH, plan.substeps,
+                 plan.F, plan.D, plan.grasp_points_W, plan.grasp_ids, plan.lifts_W)
+    assert other.violations()["hand_below_grasp_height_m"] == plan.violations()["hand_below_grasp_height_m"] == 0.0
+    # a grasp point 2 cm below its rail is still caught
+    low = {h: p.copy() for h, p in plan.grasp_points_W.items()}
+    low["left"][1, 2] -= 0.02
+    sunk = Plan(raised, plan.params, plan.timeline, plan.durations_s, plan.X, plan.TH, plan.substeps,
+                plan.F, plan.D, low, plan.grasp_ids, plan.lifts_W)
+    assert sunk.violations()["hand_below_grasp_height_m"] > 0.015
+
+
 def test_cli_writes_plan_summary_and_figures(tmp_path):
     from baselines.plan import main
 

@@ -329,6 +329,10 @@ class Plan:
         out["safety_distance_m"] = max(0.0, float(np.max(rb.safety_distance_m - clear)))
         sites = {g.gid: g for g in C.graspables(sc)}
         flim, fswing, slip, onrail, hclear = 0.0, 0.0, 0.0, 0.0, 0.0
+        # a hand never goes below the lowest height at which the task grasps: its rails' standoffs,
+        # and the surface's own when the surface is graspable (not the surface's standoff for rails)
+        standoffs = [r.standoff for r in sc.handrails] + ([sc.surface.standoff] if sc.surface.graspable else [])
+        grasp_standoff = min(standoffs, default=sc.surface.standoff)
         for h in HANDS:
             c = S[f"contact_{h}"]
             f = S[f"f_{h}"]
@@ -350,7 +354,7 @@ class Plan:
                                                 C.contact_frame(sc, sites[int(gid)]), f[sel])
                     flim = max(flim, float(v.max()))
             p = S[f"p_{h}"]
-            above = (p[:, 2] - sc.surface.height_at(p[:, 0], p[:, 1])) - sc.surface.standoff
+            above = (p[:, 2] - sc.surface.height_at(p[:, 0], p[:, 1])) - grasp_standoff
             hclear = max(hclear, float(np.max(-above, initial=0.0)))
         out["force_limit_N"] = flim
         out["swing_force_N"] = fswing
