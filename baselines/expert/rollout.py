@@ -255,7 +255,6 @@ def _episode(env, seed, plan, params, render, planner_replan, paper_controllers)
     # planned when it latched
     match = match_grasps(ep.sequence, plan_sequence(expert.plan), expert.latch_plan_points)
     errs, missed = match.distances_m, match.missed
-    all_errs = [x for v in errs.values() for x in v]
     metrics = _metrics(ep, u, errs, missed, "")
     metrics.update({
         "return": ep.episode_return,
@@ -264,11 +263,11 @@ def _episode(env, seed, plan, params, render, planner_replan, paper_controllers)
         "n_planner_replans": expert.n_planner_replans,
         "planner_replans": [] if replanner is None else replanner.log,
     })
-    metrics["success"] = bool(metrics["final_error_m"] <= SUCCESS_POSITION_M
-                              and metrics["final_yaw_error_rad"] <= SUCCESS_ANGLE_RAD
-                              and missed == 0 and metrics["slips"] == 0 and ep.failure is None
-                              and (not all_errs or max(all_errs) <= GRASP_POINT_TOL_M))
     metrics["reached"] = reached(metrics)
+    # issue 6's success: the goal reached, and every due grasp made near its planned point (a
+    # NaN worst error: no latch after the start)
+    metrics["success"] = bool(metrics["reached"] and missed == 0
+                              and not metrics["max_grasp_point_error_m"] > GRASP_POINT_TOL_M)
     metrics["failure_class"] = failure_class(metrics)
     return RolloutResult(metrics, expert.log, ep.grasp_events, frames)
 
