@@ -23,6 +23,14 @@ An arm with no reference (single variant) gets the null-space law alone: tau = M
 Hand references and states are in the world (inertial) frame, as in the paper. The controller is
 a plain callable, ``controller(qpos, qvel, refs) -> ctrl``: it serves a torque-mode environment
 at 1 kHz and, unchanged, any "state + hand reference -> joint torques" tracker protocol.
+
+Speed: a step computes both arms at once (one CRBA and RNEA, the kinematics of both sites; the
+single variant keeps the arm-diagonal blocks, which is the two arms' separate laws exactly) and
+does its small-matrix arithmetic in compiled kernels (:mod:`baselines.control.kernels`). A
+two-arm step takes 40-47 us here (``python -m benchmarks --only control``: ``controller_both_arms_us_per_step``,
+``tracker_both_arms_us_per_step``), of which Pinocchio's own calls are ~9 us and the rest is
+~15 Python-to-C calls at 1-2 us each; the numpy version it replaced took 110-190 us on the same
+machine. :meth:`TrackingController.torques` is the unchecked array entry the env's tracker uses.
 """
 from __future__ import annotations
 
@@ -31,9 +39,9 @@ from dataclasses import dataclass, field, replace
 from typing import Mapping
 
 import numpy as np
-from scipy.linalg.lapack import dposv as _dposv
 
-from baselines.control.dynamics import FloatingTerms, FreeFloatingDynamics, ReducedTerms
+from baselines.control import kernels as _k
+from baselines.control.dynamics import FloatingTerms, FreeFloatingDynamics
 from eva_gym.robot import RobotInfo, robot_info
 from eva_gym.scenario import HANDS
 
@@ -103,68 +111,57 @@ class HandReference:
             object.__setattr__(self, name, x)
 
 
-@dataclass
 class ControlInfo:
-    """What the last call computed (read it for logging; overwritten each call)."""
+    """What the last call computed (read it for logging; replaced each call).
 
-    tau_cmd: np.ndarray
-    """Per actuator, the law's torque before the limit, N m."""
-    saturated: np.ndarray
-    """Per actuator, True where |tau_cmd| exceeded its ctrlrange and was clipped."""
-    e_W: dict[str, np.ndarray]
-    """Per tracked hand, p_d - p, m (in the reference's frame)."""
-    p_hand_W: dict[str, np.ndarray]
-    v_hand_W: dict[str, np.ndarray]
+    Built lazily from the call's arrays, so that the 1 kHz loop pays for none of it unless read.
+    """
 
+    __slots__ = ("tau_cmd", "_ctrl", "_hands", "_p_d", "_p", "_v")
 
-def _damped_pinv_times(X: np.ndarray, r: np.ndarray, lam: float) -> np.ndarray:
-    """X^+ r with X^+ = X^T (X X^T + lam^2 I)^-1 for a wide X; finite at rank loss when lam > 0."""
-    G = X @ X.T
-    G.flat[:: G.shape[0] + 1] += lam * lam
-    _, w, info = _dposv(G, r)
-    if info != 0:  # lam == 0 at an exact singularity: fall back to the SVD pseudo-inverse
-        return np.linalg.pinv(X) @ r
-    return X.T @ w
+    def __init__(self, tau_cmd, ctrl, hands, p_d, p, v) -> None:
+        self.tau_cmd = tau_cmd
+        """Per actuator, the law's torque before the limit, N m."""
+        self._ctrl, self._hands, self._p_d, self._p, self._v = ctrl, hands, np.array(p_d), p, v
 
+    @property
+    def saturated(self) -> np.ndarray:
+        """Per actuator, True where |tau_cmd| exceeded its ctrlrange and was clipped."""
+        return self._ctrl != self.tau_cmd
 
-def _spd_solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    _, X, info = _dposv(A, B)
-    if info != 0:
-        return np.linalg.lstsq(A, B, rcond=None)[0]
-    return X
+    def _per_hand(self, x) -> dict[str, np.ndarray]:
+        return {h: x[3 * i: 3 * i + 3].copy() for i, h in enumerate(self._hands)}
+
+    @property
+    def e_W(self) -> dict[str, np.ndarray]:
+        """Per tracked hand, p_d - p, m (in the reference's frame)."""
+        return self._per_hand(self._p_d - self._p)
+
+    @property
+    def p_hand_W(self) -> dict[str, np.ndarray]:
+        """Per tracked hand, the grasp site's position, m (in the reference's frame)."""
+        return self._per_hand(self._p)
+
+    @property
+    def v_hand_W(self) -> dict[str, np.ndarray]:
+        """Per tracked hand, its velocity, m/s (in the reference's frame)."""
+        return self._per_hand(self._v)
 
 
 def control_law(law: str, M_star, C_star, J, b, y, lam: float) -> np.ndarray:
     """Joint torques (N m) of one law for reduced dynamics (M*, C*), task J q_ddot = b, null PD y.
 
-    Written in the fewest small-matrix operations; each line notes the paper's form it equals.
+    The forms it computes (:mod:`baselines.control.kernels`, compiled), each equal to the paper's:
+
+    - eq37: M* [J^+ b + (I - J^+ J) y] + C*  =  M* [y + J^+ (b - J y)] + C*
+    - eq41: J^T L b + (I - J^T L J M*^-1) v + C*  =  v + J^T L (b - J y) + C*,  v = M* y
+    - eq42: B^+ (b + B C*) + (I - B^+ B) v  =  v + B^+ (b + B (C* - v)),  B = J M*^-1
     """
-    if J.shape[0] == 0:
-        return M_star @ y + C_star
-    if law == "eq37":
-        # M* [J^+ b + (I - J^+ J) y] + C*  =  M* [y + J^+ (b - J y)] + C*
-        return M_star @ (y + _damped_pinv_times(J, b - J @ y, lam)) + C_star
-    Minv_JT = _spd_solve(M_star, J.T)  # M*^-1 J^T
-    v = M_star @ y  # Eq. 38
-    if law == "eq41":
-        # J^T L b + (I - J^T L J M*^-1) v + C*  =  v + J^T L (b - J y) + C*
-        L = J @ Minv_JT
-        L.flat[:: L.shape[0] + 1] += lam * lam
-        return v + J.T @ _spd_solve(L, b - J @ y) + C_star
-    if law == "eq42":
-        # B^+ (b + B C*) + (I - B^+ B) v  =  v + B^+ (b + B (C* - v)),  B = J M*^-1
-        B = Minv_JT.T
-        return v + _damped_pinv_times(B, b + B @ (C_star - v), lam)
-    raise ValueError(f"law: expected one of {LAWS}, got {law!r}")
-
-
-def _block(t: ReducedTerms, hand: str) -> ReducedTerms:
-    """One arm's single-arm terms from the 14-joint ones (Eq. 23-24, 28 are their diagonal blocks)."""
-    s = FloatingTerms.arm_slice(hand)
-    J = {hand: t.J_g[hand][:, s]} if hand in t.J_g else {}
-    JB = {hand: t.J_B[hand][:, s]} if t.J_B is not None and hand in t.J_B else None
-    return ReducedTerms(t.M_star[s, s], t.C_star[s], J, t.a_drift_W, t.p_hand_W, t.v_hand_W, t.q_arm[s],
-                        t.dq_arm[s], JB, t.a_drift_B, t.p_hand_B, t.v_hand_B)
+    if law not in _k.LAW_IDS:
+        raise ValueError(f"law: expected one of {LAWS}, got {law!r}")
+    f = np.ascontiguousarray
+    return _k.law_torques(_k.LAW_IDS[law], f(M_star, float), f(C_star, float), f(J, float).reshape(-1, np.shape(M_star)[0]),
+                          f(b, float), f(y, float), float(lam))
 
 
 class TrackingController:
@@ -189,12 +186,13 @@ class TrackingController:
         for h in HANDS:
             self.limit[self.robot.actuator_ids[h]] = self.robot.torque_limit_Nm[h]
         self._lo = -self.limit
-        self._both = tuple(HANDS)
-        self._per_arms = {
-            arms: (np.concatenate([self.q_s[h] for h in arms]),
-                   np.concatenate([self.robot.actuator_ids[h] for h in arms]))
-            for arms in [(h,) for h in HANDS] + [self._both]
-        }
+        self._q_rest = np.concatenate([self.q_s[h] for h in HANDS])
+        self._ids = np.concatenate([self.robot.actuator_ids[h] for h in HANDS])
+        self._u = np.zeros(self.nu)
+        self._law_id = _k.LAW_IDS[self.params.law]
+        self._none = np.zeros(0)
+        self._nq, self._nv = int(self.dyn.model.nq), int(self.dyn.model.nv)
+        self._selection: dict = {}
         self.last: ControlInfo | None = None
 
     def __call__(self, qpos, qvel, refs: Mapping[str, "HandReference | tuple"],
@@ -204,65 +202,91 @@ class TrackingController:
         ``q_s`` (per hand, 7 joint angles, rad) replaces the null-space rest posture of those
         arms for this call (default: ``params.q_s``, or the nominal pose)."""
         refs = self._check(qpos, qvel, refs)
-        p = self.params
-        tau = np.zeros(self.nu)
-        e_W, p_W, v_W = {}, {}, {}
         tracked = tuple(h for h in HANDS if h in refs)
-        if p.variant == "combined":
-            groups = [(self._both, tracked)]
-        elif p.hold_untracked:
-            groups = [((h,), (h,) if h in refs else ()) for h in HANDS]
+        frames = tuple(refs[h].frame for h in tracked)
+        if not tracked:
+            p_d = v_d = a_d = self._none
+        elif len(tracked) == 1:
+            r = refs[tracked[0]]
+            p_d, v_d, a_d = r.p_W, r.v_W, r.a_W
         else:
-            groups = [((h,), (h,)) for h in tracked]
-        torso = tuple(h for h in tracked if refs[h].frame == "torso")
-        world = tuple(h for h in tracked if h not in torso) if torso else tracked
-        shared = None
-        if len(groups) == 2:
-            # Both arms alone (Eq. 21 and 22): each is a diagonal block of the 14-joint terms.
-            shared = self.dyn.reduced(qpos, qvel, self._both, world, torso)
-        for arms, hands in groups:
-            if shared is not None:
-                t = _block(shared, arms[0])
-            elif torso:
-                t = self.dyn.reduced(qpos, qvel, arms, tuple(h for h in hands if h in world),
-                                     tuple(h for h in hands if h in torso))
-            else:
-                t = self.dyn.reduced(qpos, qvel, arms, hands)
-            q_rest, ids = self._per_arms[arms]
-            if q_s is not None and any(h in q_s for h in arms):
-                q_rest = np.concatenate([np.asarray(q_s[h], float) if h in q_s else self.q_s[h] for h in arms])
-            y = p.kps * (q_rest - t.q_arm) - p.kds * t.dq_arm
-            rows_J, rows_b = [], []
-            for h in hands:
-                r = refs[h]
-                if r.frame == "world":
-                    J_h, p_h, v_h, a0_h = t.J_g[h], t.p_hand_W[h], t.v_hand_W[h], t.a_drift_W[h]
-                else:
-                    J_h, p_h, v_h, a0_h = t.J_B[h], t.p_hand_B[h], t.v_hand_B[h], t.a_drift_B[h]
-                e = r.p_W - p_h
-                rows_J.append(J_h)
-                rows_b.append(r.a_W + p.kd * (r.v_W - v_h) + p.kp * e - a0_h)
-                e_W[h], p_W[h], v_W[h] = e, p_h, v_h
-            if len(rows_J) == 1:
-                J, b = rows_J[0], rows_b[0]
-            elif rows_J:
-                J, b = np.vstack(rows_J), np.concatenate(rows_b)
-            else:
-                J, b = np.zeros((0, y.size)), np.zeros(0)
-            tau[ids] = control_law(p.law, t.M_star, t.C_star, J, b, y, p.damping)
-        if not math.isfinite(tau @ tau):
-            raise FloatingPointError(f"non-finite torque {tau} at qpos={np.asarray(qpos).tolist()}")
-        ctrl = tau.clip(self._lo, self.limit)
-        self.last = ControlInfo(tau, ctrl != tau, e_W, p_W, v_W)
+            p_d = np.concatenate([refs[h].p_W for h in tracked])
+            v_d = np.concatenate([refs[h].v_W for h in tracked])
+            a_d = np.concatenate([refs[h].a_W for h in tracked])
+        q_rest = self._q_rest
+        if q_s is not None and any(h in q_s for h in HANDS):
+            q_rest = np.concatenate([np.asarray(q_s[h], float) if h in q_s else self.q_s[h] for h in HANDS])
+        return self.torques(qpos, qvel, tracked, frames, p_d, v_d, a_d, q_rest)
+
+    def torques(self, qpos, qvel, tracked: tuple[str, ...], frames: tuple[str, ...], p_d, v_d, a_d,
+                q_rest, record: bool = True) -> np.ndarray:
+        """:meth:`__call__` on arrays, unchecked (the 1 kHz path of a caller that validated once).
+
+        ``tracked``: hands in HANDS order; ``frames``: each one's ``HandReference.frame``;
+        ``p_d, v_d, a_d``: their references stacked (3 per hand); ``q_rest``: the 14 joint rest
+        angles (left, right) of Eq. 38. ``record=False`` leaves :attr:`last` as it was (a caller that
+        does not read it saves its copies).
+
+        Both arms at once on the 14-joint terms: the combined variant uses them as they are; the
+        single variant (each arm alone, Eq. 21-22) keeps their arm-diagonal blocks (M*_ii, and each
+        hand's Jacobian on its own arm's columns), so that one solve of the stacked law is the
+        two arms' separate laws exactly (every matrix in it is block diagonal).
+        """
+        p = self.params
+        key = (tracked, frames)
+        sel = self._selection.get(key)
+        if sel is None:
+            sel = self._selection[key] = self._select(tracked, frames)
+        world, torso, rows_of, own, idle = sel
+        t = self.dyn.arm_terms(qpos, qvel, world, torso)
+        J, pos, vel, a0 = rows_of(t)
+        tau_cmd, ctrl = self._u, np.zeros(self.nu)
+        if not _k.track(self._law_id, p.variant == "single", p.hold_untracked, t.M_star, t.C_star, J, pos, vel,
+                        a0, p_d, v_d, a_d, q_rest, t.q_arm, t.dq_arm, p.kp, p.kd, p.kps, p.kds, p.damping, own, idle,
+                        self._ids, self.limit, tau_cmd, ctrl):
+            raise FloatingPointError(f"non-finite torque {tau_cmd} at qpos={np.asarray(qpos).tolist()}")
+        if record:
+            self.last = ControlInfo(tau_cmd.copy(), ctrl, tracked, p_d, pos.copy(), vel.copy())
         return ctrl
 
+    def _select(self, tracked, frames):
+        """For one (tracked hands, frames): which ArmTerms to compute (world, torso), a function
+        ArmTerms -> (J, p, v, a0) of the tracked rows (stacking only when their frames differ), each
+        row's own-arm columns (1) and the arms without a row (1)."""
+        world, torso = "world" in frames, "torso" in frames
+        own = np.zeros((3 * len(tracked), 14))
+        idle = np.ones(14, dtype=np.bool_)
+        for k, h in enumerate(tracked):
+            own[3 * k: 3 * k + 3, FloatingTerms.arm_slice(h)] = 1.0
+            idle[FloatingTerms.arm_slice(h)] = False
+        names = {"world": ("J_W", "p_W", "v_W", "a_W"), "torso": ("J_B", "p_B", "v_B", "a_B")}
+        rows = [(3 * HANDS.index(h), f) for h, f in zip(tracked, frames)]
+        if not tracked:
+            empty = (np.zeros((0, 14)), np.zeros(0), np.zeros(0), np.zeros(0))
+            return world, torso, lambda t: empty, own, idle
+        if len(set(frames)) == 1:
+            Jn, pn, vn, an = names[frames[0]]
+            if len(tracked) == len(HANDS):
+                def rows_of(t):
+                    return getattr(t, Jn), getattr(t, pn), getattr(t, vn), getattr(t, an)
+            else:
+                r = slice(rows[0][0], rows[0][0] + 3)
+
+                def rows_of(t):
+                    return getattr(t, Jn)[r], getattr(t, pn)[r], getattr(t, vn)[r], getattr(t, an)[r]
+            return world, torso, rows_of, own, idle
+
+        def stacked(t):
+            parts = [[getattr(t, n)[i: i + 3] for n in names[f]] for i, f in rows]
+            return tuple(np.ascontiguousarray(np.concatenate([pt[j] for pt in parts])) for j in range(4))
+        return world, torso, stacked, own, idle
+
     def _check(self, qpos, qvel, refs) -> Mapping[str, HandReference]:
-        nq, nv = self.dyn.model.nq, self.dyn.model.nv
+        nq, nv = self._nq, self._nv
         qpos, qvel = np.asarray(qpos), np.asarray(qvel)
         if qpos.shape != (nq,) or qvel.shape != (nv,):
             raise ValueError(f"qpos, qvel: expected shapes ({nq},), ({nv},), got {qpos.shape}, {qvel.shape}")
-        if not math.isfinite(qpos @ qpos + qvel @ qvel):  # a NaN or inf anywhere makes this non-finite
-            raise ValueError("qpos, qvel: non-finite state")
+        # (a non-finite state is refused where it is converted: FreeFloatingDynamics.arm_terms)
         out = refs
         for hand, r in refs.items():
             if hand not in HANDS:
@@ -335,7 +359,12 @@ class PaperHandTracker:
             self._kp, self._kd = self._servo.servo_gains(robot)
             self._qadr = np.concatenate([robot.qpos_adr[h] for h in HANDS])
             self._dadr = np.concatenate([robot.dof_adr[h] for h in HANDS])
-        self._p_last = None  # the last target, when it came (physics time) and its velocity
+        self._v0 = np.zeros((len(HANDS), 3))
+        self._a0 = np.zeros(3 * len(HANDS))
+        subsets = [(h,) for h in HANDS] + [tuple(HANDS)]
+        self._torso_frames = {hs: ("torso",) * len(hs) for hs in subsets}
+        self._p_key = None  # the last target (its bytes: the cheapest equality test), when it came, its velocity
+        self._p_last = None
         self._t_last = 0.0
         self._v_ff = np.zeros((len(HANDS), 3))
         self._q_ref = None
@@ -349,37 +378,50 @@ class PaperHandTracker:
             raise ValueError(f"p_target_B: expected shape ({len(HANDS)}, 3), got {p_target_B.shape}")
         latched = np.asarray(latched, dtype=bool)
         t = float(data.time)
-        new = self._p_last is None or not np.array_equal(p_target_B, self._p_last)
-        if new:
+        key = p_target_B.tobytes()
+        if key != self._p_key:
+            self._p_key = key
             if self.velocity_feedforward and self._p_last is not None and t > self._t_last:
                 self._v_ff = (p_target_B - self._p_last) / (t - self._t_last)
             self._p_last, self._t_last = p_target_B.copy(), t
             self._q_ref = None
-        v = self._v_ff if self.velocity_feedforward else np.zeros_like(p_target_B)
-        refs = {h: HandReference(p_target_B[i], v[i], frame="torso") for i, h in enumerate(HANDS)}
+        v = self._v_ff if self.velocity_feedforward else self._v0
+        qpos, qvel = data.qpos, data.qvel
+        free_ctrl = self._free
         if not latched.any() or self.latched_law == self.params.law:
-            u = self._free(data.qpos, data.qvel, refs)
-        else:
-            free = {h: refs[h] for i, h in enumerate(HANDS) if not latched[i]}
-            held = {h: refs[h] for i, h in enumerate(HANDS) if latched[i]}
-            if self.latched_law == "servo" or self.params.variant == "single":
-                # each arm its own law: the free ones the paper's, the held ones latched_law
-                q_s = None
-                if self.latched_law == "servo":
-                    if self._q_ref is None:  # the IK step once per new target, as the env's servo tracker
-                        self._q_ref = self._servo(model, data, p_target_B, latched)
-                    if self.ik_posture:
-                        q_s = {h: self._q_ref[7 * i: 7 * i + 7] for i, h in enumerate(HANDS) if not latched[i]}
-                    u_h = np.zeros(self._free.nu)
-                    u_h[self._ids] = self._kp * (self._q_ref - data.qpos[self._qadr]) - self._kd * data.qvel[self._dadr]
-                else:
-                    u_h = self._held(data.qpos, data.qvel, held)
-                u = self._free(data.qpos, data.qvel, free, q_s) if free else np.zeros(self._free.nu)
-                for i, h in enumerate(HANDS):
-                    if latched[i]:
-                        ids = self._free.robot.actuator_ids[h]
-                        u[ids] = u_h[ids]
-            # combined variant with a law of its own for held hands: the held law on both
+            return free_ctrl.torques(qpos, qvel, HANDS, self._torso_frames[HANDS], p_target_B.ravel(), v.ravel(),
+                                     self._a0, free_ctrl._q_rest, record=False)[self._ids]
+        free = tuple(h for i, h in enumerate(HANDS) if not latched[i])
+        if self.latched_law == "servo" or self.params.variant == "single":
+            # each arm its own law: the free ones the paper's, the held ones latched_law
+            q_rest = free_ctrl._q_rest
+            if self.latched_law == "servo":
+                if self._q_ref is None:  # the IK step once per new target, as the env's servo tracker
+                    self._q_ref = self._servo(model, data, p_target_B, latched)
+                if self.ik_posture:
+                    q_rest = q_rest.copy()
+                    for i, h in enumerate(HANDS):
+                        if not latched[i]:
+                            q_rest[7 * i: 7 * i + 7] = self._q_ref[7 * i: 7 * i + 7]
+                u_h = np.zeros(free_ctrl.nu)
+                u_h[self._ids] = self._kp * (self._q_ref - qpos[self._qadr]) - self._kd * qvel[self._dadr]
             else:
-                u = self._held(data.qpos, data.qvel, refs)
+                held = tuple(h for i, h in enumerate(HANDS) if latched[i])
+                rows = np.concatenate([np.arange(3 * HANDS.index(h), 3 * HANDS.index(h) + 3) for h in held])
+                u_h = self._held.torques(qpos, qvel, held, self._torso_frames[held], p_target_B.ravel()[rows],
+                                         v.ravel()[rows], self._a0[rows], self._held._q_rest, record=False)
+            if free:
+                rows = np.concatenate([np.arange(3 * HANDS.index(h), 3 * HANDS.index(h) + 3) for h in free])
+                u = free_ctrl.torques(qpos, qvel, free, self._torso_frames[free], p_target_B.ravel()[rows],
+                                      v.ravel()[rows], self._a0[rows], q_rest, record=False)
+            else:
+                u = np.zeros(free_ctrl.nu)
+            for i, h in enumerate(HANDS):
+                if latched[i]:
+                    ids = free_ctrl.robot.actuator_ids[h]
+                    u[ids] = u_h[ids]
+        # combined variant with a law of its own for held hands: the held law on both
+        else:
+            u = self._held.torques(qpos, qvel, HANDS, self._torso_frames[HANDS], p_target_B.ravel(), v.ravel(),
+                                   self._a0, self._held._q_rest, record=False)
         return u[self._ids]

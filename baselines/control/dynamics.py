@@ -31,13 +31,16 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dposv as _dposv
+
+from baselines.control import kernels as _k
 
 from eva_gym.pin_model import build_pinocchio_model, q_mj_to_pin, v_mj_to_pin, v_pin_to_mj
 from eva_gym.robot import RobotInfo, grasp_site, robot_info
 from eva_gym.scenario import HANDS
 
 N_BASE = 6
+_LWA = pin.LOCAL_WORLD_ALIGNED
+_ROWS = (slice(0, 3), slice(3, 6))  # a hand's rows in ArmTerms' stacked arrays, HANDS order
 
 
 @dataclass
@@ -135,6 +138,32 @@ class ReducedTerms:
     """Per torso-frame hand, its time derivative in the torso frame, m/s."""
 
 
+@dataclass
+class ArmTerms:
+    """:meth:`FreeFloatingDynamics.arm_terms`: both arms (14 columns, left then right), both hands
+    (rows 0:3 left, 3:6 right). World rows as :class:`ReducedTerms`' ``J_g`` ..., torso rows as
+    its ``J_B`` ...; the left site's torso-frame rows are zero on the right arm's columns."""
+
+    M_star: np.ndarray
+    C_star: np.ndarray
+    q_arm: np.ndarray
+    dq_arm: np.ndarray
+    J_W: np.ndarray
+    a_W: np.ndarray
+    p_W: np.ndarray
+    v_W: np.ndarray
+    J_B: np.ndarray
+    a_B: np.ndarray
+    p_B: np.ndarray
+    v_B: np.ndarray
+
+    @staticmethod
+    def empty() -> "ArmTerms":
+        z = np.zeros
+        return ArmTerms(z((14, 14)), z(14), z(14), z(14), z((6, 14)), z(6), z(6), z(6),
+                        z((6, 14)), z(6), z(6), z(6))
+
+
 class FreeFloatingDynamics:
     """Evaluates :class:`FloatingTerms` at MuJoCo states; one instance per thread (owns pin.Data)."""
 
@@ -156,10 +185,25 @@ class FreeFloatingDynamics:
         self.frame = {h: m.getFrameId(grasp_site(h)) for h in HANDS}
         self.damping = np.asarray(m.damping)[self.arm_v].copy()
         self.arm_q = np.concatenate([self.robot.qpos_adr[h] for h in HANDS])
+        if (not np.array_equal(self.arm_v, np.arange(N_BASE, N_BASE + 14)) or m.nq != 7 + 14
+                or not np.array_equal(self.arm_q, np.arange(7, 21))):
+            raise ValueError("expected the free joint first, then the 14 arm joints (left, right)")
+        # arm_terms' buffers, and the fixed-base copy (torso at the origin) for torso-frame tasks
         self._a = np.zeros(m.nv)
-        self._damping_v = np.asarray(m.damping, dtype=float).copy()
+        self._a14 = np.zeros(14)
+        self._q = np.zeros(m.nq)
+        self._v = np.zeros(m.nv)
+        self._X = np.empty((N_BASE, 15))
+        self._J6x20 = np.zeros((6, m.nv))
+        self._damping_arm = np.asarray(m.damping, dtype=float)[N_BASE:].copy()
+        self._frames = tuple(self.frame[h] for h in HANDS)
+        self._fixed = pin.buildReducedModel(m, [1], pin.neutral(m))
+        self._fixed_data = self._fixed.createData()
+        self._fixed_frames = tuple(self._fixed.getFrameId(grasp_site(h)) for h in HANDS)
+        if self._fixed.nv != 14:
+            raise ValueError(f"fixed-base model: expected 14 arm joints, got {self._fixed.nv}")
+        self._out = ArmTerms.empty()
         self._spans: dict[tuple[str, ...], slice] = {}
-        self._spans_q: dict[tuple[str, ...], slice] = {}
 
     def terms(self, qpos_mj, qvel_mj) -> FloatingTerms:
         """All terms at a MuJoCo state (qpos 21, qvel 20)."""
@@ -252,68 +296,86 @@ class FreeFloatingDynamics:
             v_b=v_b,
         )
 
+    def arm_terms(self, qpos_mj, qvel_mj, world: bool = True, torso: bool = False) -> "ArmTerms":
+        """Both arms' reduced dynamics and both hands' task terms at one state: the 1 kHz path.
+
+        ``world``: the inertial-frame task terms (Eq. 28 position rows, Eq. 29 drift, the site's
+        position and velocity); ``torso``: the torso-frame ones (``J_B`` ...). The site's position
+        in the torso frame is a function of the arm joints alone, so those come from a fixed-base
+        copy of the model (the torso at the origin): its world quantities are the torso-frame
+        ones, its drift the fixed-base one.
+
+        One CRBA and one RNEA on the free-floating model, one forward pass per frame asked for;
+        Eq. 23-24 and 28 in compiled kernels (:mod:`baselines.control.kernels`); the state
+        conversion is written out (eva_gym.pin_model's table) instead of going through copies. Issue 23 asks a two-arm controller step to take
+        <= 50 us; ``python -m benchmarks --only control`` measures it. The returned object and its
+        arrays are this instance's buffers, overwritten by the next call; its values equal
+        :meth:`terms`' (tested).
+        """
+        m, d = self.model, self.data
+        qpos = np.asarray(qpos_mj, dtype=float)
+        qvel = np.asarray(qvel_mj, dtype=float)
+        q, v, out = self._q, self._v, self._out
+        if qpos.shape != (21,) or qvel.shape != (20,):
+            raise ValueError(f"qpos, qvel: expected shapes (21,), (20,), got {qpos.shape}, {qvel.shape}")
+        if not _k.mj_to_pin(qpos, qvel, q, v):
+            raise ValueError("qpos, qvel: non-finite state (or a zero quaternion)")
+        M = pin.crba(m, d, q)  # Pinocchio >= 3 returns it symmetric (checked in the tests)
+        c = pin.nonLinearEffects(m, d, q, v)
+        X = self._X
+        dq = qvel[6:]
+        if not _k.reduced_dynamics(M, c, self._damping_arm, dq, out.M_star, out.C_star, X):
+            raise np.linalg.LinAlgError("base inertia M_rr not positive definite")
+        out.q_arm = qpos[7:]
+        out.dq_arm = dq
+        if world:
+            a = self._a
+            a[:6] = -X[:, 14]
+            pin.forwardKinematics(m, d, q, v, a)
+            pin.computeJointJacobians(m, d)
+            Jf = self._J6x20
+            for r, f in zip(_ROWS, self._frames):
+                oMf = pin.updateFramePlacement(m, d, f)
+                Jf[r] = pin.getFrameJacobian(m, d, f, _LWA)[:3]
+                out.a_W[r] = pin.getFrameClassicalAcceleration(m, d, f, _LWA).linear
+                out.p_W[r] = oMf.translation
+            _k.generalized_jacobian(Jf, X, v, out.J_W, out.v_W)  # Eq. 28
+        if torso:
+            mb, db = self._fixed, self._fixed_data
+            pin.forwardKinematics(mb, db, out.q_arm, dq, self._a14)
+            pin.computeJointJacobians(mb, db)
+            for r, f in zip(_ROWS, self._fixed_frames):
+                oMf = pin.updateFramePlacement(mb, db, f)
+                out.J_B[r] = pin.getFrameJacobian(mb, db, f, _LWA)[:3]
+                out.a_B[r] = pin.getFrameClassicalAcceleration(mb, db, f, _LWA).linear
+                out.p_B[r] = oMf.translation
+            np.matmul(out.J_B, dq, out=out.v_B)
+        return out
+
     def reduced(self, qpos_mj, qvel_mj, arms: tuple[str, ...], hands: tuple[str, ...],
                 torso_hands: tuple[str, ...] = ()) -> ReducedTerms:
         """The controllers' subset of :meth:`terms`, for the joints of ``arms`` and the sites of ``hands``.
 
-        ``arms=("right",)`` gives the right arm alone (Eq. 21-24, the paper's controllers);
-        ``arms=("left", "right")`` the combined 14-joint reduced dynamics. Fast path: one CRBA,
-        one RNEA, one forward pass with the drift accelerations, LAPACK Cholesky solves.
-        ``torso_hands`` also get the torso-frame task terms (``J_B`` ...): one more forward pass,
-        with the base at rest, because the site's position in the torso frame is a function of
-        the arm joints alone, so its drift is the fixed-base one.
+        ``arms=("right",)`` gives the right arm alone (Eq. 21-24, the paper's controllers: the
+        diagonal block of the 14-joint terms); ``arms=("left", "right")`` the combined 14-joint
+        reduced dynamics. ``torso_hands`` also get the torso-frame task terms (``J_B`` ...).
+        A dict-keyed view of :meth:`arm_terms` (copies, safe to keep).
         """
-        m, d = self.model, self.data
-        q = q_mj_to_pin(qpos_mj)
-        v = v_mj_to_pin(qpos_mj, qvel_mj)
-        M = pin.crba(m, d, q)  # Pinocchio >= 3 returns it symmetric (checked in the tests)
-        c = pin.nonLinearEffects(m, d, q, v)
         s = self._span(arms)
-        Mra = M[:6, s]
-        n = Mra.shape[1]
-        rhs = np.empty((6, n + 1), order="F")
-        rhs[:, :n] = Mra
-        rhs[:, n] = c[:6]
-        _, X, info = _dposv(M[:6, :6], rhs)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"base inertia M_rr not positive definite (LAPACK info {info})")
-        dq = v[s]
-        M_star = M[s, s] - Mra.T @ X[:, :n]
-        C_star = c[s] + self._damping_v[s] * dq - Mra.T @ X[:, n]
-        a = self._a
-        a[:6] = -X[:, n]
-        pin.forwardKinematics(m, d, q, v, a)
-        if hands:
-            pin.computeJointJacobians(m, d)
-        J_g, a_drift, p_hand, v_hand = {}, {}, {}, {}
-        for hand in hands:
-            f = self.frame[hand]
-            pin.updateFramePlacement(m, d, f)
-            J = pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED)
-            J_g[hand] = J[:3, s] - J[:3, :6] @ X[:, :n]
-            a_drift[hand] = pin.getFrameClassicalAcceleration(m, d, f, pin.LOCAL_WORLD_ALIGNED).linear
-            p_hand[hand] = d.oMf[f].translation.copy()
-            v_hand[hand] = pin.getFrameVelocity(m, d, f, pin.LOCAL_WORLD_ALIGNED).linear
-        q_arm = np.asarray(qpos_mj)[self._span_q(arms)]
-        out = ReducedTerms(M_star, C_star, J_g, a_drift, p_hand, v_hand, q_arm, dq)
+        c = slice(s.start - N_BASE, s.stop - N_BASE)
+        t = self.arm_terms(qpos_mj, qvel_mj, world=bool(hands), torso=bool(torso_hands))
+        rows = {h: slice(3 * i, 3 * i + 3) for i, h in enumerate(HANDS)}
+        out = ReducedTerms(t.M_star[c, c].copy(), t.C_star[c].copy(),
+                           {h: t.J_W[rows[h], c].copy() for h in hands},
+                           {h: t.a_W[rows[h]].copy() for h in hands},
+                           {h: t.p_W[rows[h]].copy() for h in hands},
+                           {h: t.v_W[rows[h]].copy() for h in hands},
+                           t.q_arm[c].copy(), t.dq_arm[c].copy())
         if torso_hands:
-            RT = d.oMi[1].rotation.T
-            o = d.oMi[1].translation.copy()
-            if not hands:
-                pin.computeJointJacobians(m, d)
-            v_rel = v.copy()
-            v_rel[:6] = 0.0
-            a[:6] = 0.0
-            pin.forwardKinematics(m, d, q, v_rel, a)
-            out.J_B, out.a_drift_B, out.p_hand_B, out.v_hand_B = {}, {}, {}, {}
-            for hand in torso_hands:
-                f = self.frame[hand]
-                pin.updateFramePlacement(m, d, f)
-                J = pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED)
-                out.J_B[hand] = RT @ J[:3, s]
-                out.a_drift_B[hand] = RT @ pin.getFrameClassicalAcceleration(m, d, f, pin.LOCAL_WORLD_ALIGNED).linear
-                out.p_hand_B[hand] = RT @ (d.oMf[f].translation - o)
-                out.v_hand_B[hand] = RT @ pin.getFrameVelocity(m, d, f, pin.LOCAL_WORLD_ALIGNED).linear
+            out.J_B = {h: t.J_B[rows[h], c].copy() for h in torso_hands}
+            out.a_drift_B = {h: t.a_B[rows[h]].copy() for h in torso_hands}
+            out.p_hand_B = {h: t.p_B[rows[h]].copy() for h in torso_hands}
+            out.v_hand_B = {h: t.v_B[rows[h]].copy() for h in torso_hands}
         return out
 
     def _span(self, arms: tuple[str, ...]) -> slice:
@@ -328,16 +390,6 @@ class FreeFloatingDynamics:
             assert s.stop - s.start == idx.size
             self._spans[key] = s
         return s
-
-    def _span_q(self, arms: tuple[str, ...]) -> slice:
-        idx = self._spans_q.get(arms)
-        if idx is None:
-            adr = np.concatenate([self.robot.qpos_adr[h] for h in arms])
-            idx = slice(int(adr[0]), int(adr[-1]) + 1)
-            if idx.stop - idx.start != adr.size or np.any(np.diff(adr) != 1):
-                raise ValueError(f"qpos addresses of {arms} are not contiguous: {adr}")
-            self._spans_q[arms] = idx
-        return idx
 
     def zero_momentum_qvel(self, qpos_mj, dq_arm) -> np.ndarray:
         """MuJoCo qvel (20) with these 14 arm rates and the base twist that makes h = 0."""

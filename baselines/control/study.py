@@ -115,13 +115,13 @@ def simulate(params: ControllerParams, along_m: float = 0.15, lift_m: float = 0.
     sat = 0
     site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, grasp_site(HAND))
     torso0 = d.qpos[:3].copy()
-    t_ctrl = 0.0
+    t_ctrl = np.zeros(n)
     hmax = 0.0
     for k in range(n):
         ref = path(d.time)
         t0 = time.perf_counter()
         u = ctrl(d.qpos, d.qvel, {HAND: ref})
-        t_ctrl += time.perf_counter() - t0
+        t_ctrl[k] = time.perf_counter() - t0
         d.ctrl[:] = drives.envelope(u, d.qvel)
         p_d[k], p_a[k], tau_log[k] = ref.p_W, d.site_xpos[site], u
         dq_log[k] = d.qvel[robot.dof_adr[HAND]]
@@ -138,7 +138,7 @@ def simulate(params: ControllerParams, along_m: float = 0.15, lift_m: float = 0.
     e = np.linalg.norm(p_d - p_a, axis=1)
     return Run(name=f"{params.law}/{params.variant}", t_s=ts, p_d_W=p_d, p_W=p_a, e_m=e,
                tau_Nm=tau_log[:, robot.actuator_ids[HAND]], tau_all_Nm=tau_log, dq_rad_s=dq_log,
-               saturated_frac=sat / n, us_per_step=1e6 * t_ctrl / n, grasp=grasp,
+               saturated_frac=sat / n, us_per_step=1e6 * float(np.median(t_ctrl)), grasp=grasp,
                torso_drift_m=float(np.linalg.norm(d.qpos[:3] - torso0)), momentum_max=hmax)
 
 
@@ -349,7 +349,7 @@ def _write_readme(out: Path, command: str, gains: dict, rows: list[dict], two: l
            if two else "(not run)."),
         "- Torques stay far below the limits on this 12 s reach (no saturation), as the paper's Fig. 18 "
         "also shows low torques.",
-        "- `us_per_step` is the mean wall time of the controller call inside this run (both arms computed, "
+        "- `us_per_step` is the median wall time of the controller call inside this run (both arms computed, "
         "on a machine other jobs share); `python -m benchmarks` (`controller_us_per_step`) is the "
         "reference compute-time figure.", "",
     ]
