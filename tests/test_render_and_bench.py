@@ -38,3 +38,23 @@ def test_perturbed_replan_medians_count_only_successes():
     assert m == pytest.approx({"time_s": 0.3, "total_time_s": 0.35, "iterations": 12.0}, rel=1e-12)
     none = perturbed_medians([row(False, 60, 2.0)])
     assert set(none) == {"time_s", "total_time_s", "iterations"} and all(np.isnan(v) for v in none.values())
+
+
+def test_policy_decision_benchmark_times_both_envs_and_algorithms():
+    """benchmarks.amortization: one predict per env and algorithm, and the decisions per episode."""
+    from benchmarks.amortization import ENV_IDS, policy_decision_us
+
+    us, per_episode = policy_decision_us(20)
+    assert set(us) == {f"{e}/{a}" for e in ENV_IDS for a in ("ppo", "sac")}
+    assert all(np.isfinite(v) and 1.0 < v < 1e5 for v in us.values())
+    from eva_gym.registration import ENV_SCENARIOS
+    from eva_gym.scenario import load_scenario
+
+    T = load_scenario(ENV_SCENARIOS["EvaHandrail-v0"]).duration
+    assert per_episode["EvaHandrail-v0"] == round(T / 0.02)  # T / dt, dt = 20 ms
+
+
+def test_tracker_benchmark_runs_the_envs_call():
+    from benchmarks.control import _tracker_us
+
+    assert 1.0 < _tracker_us("eq37", 20) < 1e4
