@@ -25,21 +25,12 @@ import time
 
 import numpy as np
 
+from benchmarks._timing import median_call_us
+
 ENV_IDS = ("EvaHandrail-v0", "EvaCrawl-v0")
 HYPERPARAMS_OF = "EvaHandrail-v0"
 """The hyperparameters (network) both envs' policies are built with: EvaCrawl-v0 has no entry of
 its own in train/hyperparams yet."""
-
-
-def _median_us(f, n: int) -> float:
-    for _ in range(20):
-        f()
-    t = np.empty(n)
-    for i in range(n):
-        t0 = time.perf_counter()
-        f()
-        t[i] = time.perf_counter() - t0
-    return float(1e6 * np.median(t))
 
 
 def policy_decision_us(n: int) -> tuple[dict, dict]:
@@ -61,7 +52,7 @@ def policy_decision_us(n: int) -> tuple[dict, dict]:
             kw = {k: v for k, v in cfg.items() if k in ALGO_KEYS[name] and k not in ("n_envs",)}
             model = cls("MlpPolicy", env, seed=0, device="cpu", policy_kwargs=policy_kwargs(cfg.get("policy_kwargs")),
                         **kw)
-            out[f"{env_id}/{name}"] = _median_us(lambda: model.predict(obs, deterministic=True), n)
+            out[f"{env_id}/{name}"] = median_call_us(lambda: model.predict(obs, deterministic=True), n, warmup=20)
         env.close()
     return out, per_episode
 

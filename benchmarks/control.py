@@ -24,29 +24,8 @@ import numpy as np
 
 from baselines.control.controllers import LAWS, ControllerParams, HandReference, TrackingController
 from eva_gym.robot import grasp_site
+from benchmarks._timing import median_call_us
 from eva_gym.scene import build_scene
-
-
-def _median_us(ctrl: TrackingController, qpos, qvel, refs, n: int) -> float:
-    for _ in range(50):
-        ctrl(qpos, qvel, refs)
-    t = np.empty(n)
-    for i in range(n):
-        t0 = time.perf_counter()
-        ctrl(qpos, qvel, refs)
-        t[i] = time.perf_counter() - t0
-    return float(1e6 * np.median(t))
-
-
-def _median_call_us(f, n: int) -> float:
-    for _ in range(50):
-        f()
-    t = np.empty(n)
-    for i in range(n):
-        t0 = time.perf_counter()
-        f()
-        t[i] = time.perf_counter() - t0
-    return float(1e6 * np.median(t))
 
 
 def _pinocchio_floor_us(scene, d, n: int) -> float:
@@ -64,7 +43,7 @@ def _pinocchio_floor_us(scene, d, n: int) -> float:
         pin.nonLinearEffects(m, pd, q, v)
         pin.forwardKinematics(m, pd, q, v, a)
         pin.computeJointJacobians(m, pd)
-    return _median_call_us(step, n)
+    return median_call_us(step, n)
 
 
 def _tracker_us(law: str, n: int) -> float:
@@ -77,7 +56,7 @@ def _tracker_us(law: str, n: int) -> float:
     tr.reset(scene.model, d, scene.robot)
     P = np.array([[0.32, 0.24, 0.06], [0.31, -0.26, 0.04]])
     free = np.zeros(2, dtype=bool)
-    return _median_call_us(lambda: tr(scene.model, d, P, free), n)
+    return median_call_us(lambda: tr(scene.model, d, P, free), n)
 
 
 def env_steps_per_s(steps: int = 300) -> dict:
@@ -119,10 +98,10 @@ def run(quick: bool = True) -> dict:
     one, both = {}, {}
     for law in LAWS:
         c = TrackingController(ControllerParams(law=law, hold_untracked=False), scene.robot)
-        one[law] = _median_us(c, d.qpos, d.qvel, refs, n)
+        one[law] = median_call_us(lambda: c(d.qpos, d.qvel, refs), n)
         for variant in ("single", "combined"):
             c = TrackingController(ControllerParams(law=law, variant=variant), scene.robot)
-            both[f"{law}/{variant}"] = _median_us(c, d.qpos, d.qvel, refs, n // 2)
+            both[f"{law}/{variant}"] = median_call_us(lambda: c(d.qpos, d.qvel, refs), n // 2)
     tracker = {law: _tracker_us(law, n // 2) for law in LAWS}
     out = {"controller_us_per_step": one, "controller_both_arms_us_per_step": both,
            "tracker_both_arms_us_per_step": tracker, "pinocchio_terms_us": _pinocchio_floor_us(scene, d, n)}
