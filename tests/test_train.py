@@ -95,6 +95,32 @@ def test_train_save_reload_evaluate(tmp_path, algo, env_id, steps, extra):
         k = evaluate_run(out, episodes=2, start_kick=(0.01, 0.01))
         assert k["per_episode"][0]["episode_return"] != k["per_episode"][1]["episode_return"]
         assert json.loads((out / "evaluation_kicked.json").read_text())["start_kick"] == [0.01, 0.01]
+        if algo == "ppo":
+            _check_suite_evaluation(out)
+
+
+def _check_suite_evaluation(run_dir):
+    """train.evaluate --suite: an EvaHandrail-v0 run on 2 test tasks (each its scenario= in the
+    run's env id), the file it writes, and a bad suite refused before the model loads."""
+    import contextlib
+    import io
+
+    from train.evaluate import main as evaluate_main
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert evaluate_main([str(run_dir), "--suite", "test", "--tasks", "2"]) == 0
+    assert "on suite test: 2 tasks" in buf.getvalue()
+    rep = json.loads((run_dir / "evaluation_suite_test.json").read_text())
+    assert rep["env_id"] == "EvaHandrail-v0" and rep["tasks"] == 2 and len(rep["episodes"]) == 2
+    assert set(rep["success_rate"]) >= {"all"} and 0.0 <= rep["success_rate"]["all"] <= 1.0
+    # each episode ran its own task: two generated layouts give two different starts and goals
+    assert rep["episodes"][0]["task"] != rep["episodes"][1]["task"]
+    assert all(np.isfinite(e["final_position_error_m"]) for e in rep["episodes"])
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert evaluate_main([str(run_dir), "--suite", "nope"]) == 2
+    assert "suite 'nope'" in err.getvalue() and "test" in err.getvalue()
 
 
 def test_cli_refuses_bad_input(tmp_path):

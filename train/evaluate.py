@@ -1,11 +1,17 @@
 """Evaluate a saved run: success rate, return, final position and yaw errors, grasp counts.
 
     python -m train.evaluate RUN_DIR [--episodes 20] [--video] [--start-kick [V W]]
+    python -m train.evaluate RUN_DIR --suite test|ood|train|FILE.yaml|FOLDER [--tasks N]
 
 ``--start-kick``: every episode starts with a random torso twist (uniform within +/- V m/s and
 +/- W rad/s per axis, default 0.01 and 0.01, the demonstrations' start perturbation), drawn from
 its seed; the crawl tasks otherwise start identically on every seed, so a deterministic policy's
 episodes there are one episode repeated.
+
+``--suite``: one episode per task of a suite (eva_gym.suites: ``test``, ``ood``, ``train``, a
+folder of Scenario YAML files or one file), in EvaCrawl-v0 for a run trained there, else in the
+run's env id with each task as its ``scenario=``; prints the success rate per level and the
+failures, writes RUN_DIR/evaluation_suite_{name}.json. ``--tasks N``: the first N tasks.
 """
 from __future__ import annotations
 
@@ -24,7 +30,14 @@ def parse_args(argv=None):
     p.add_argument("--video", action="store_true", help="also write RUN_DIR/rollout.mp4 (gif without ffmpeg)")
     p.add_argument("--start-kick", nargs="*", type=cli.number(0), default=None, metavar="V W",
                    help="random start twist within +/- V m/s, +/- W rad/s (default 0.01 0.01); writes evaluation_kicked.json")
+    p.add_argument("--suite", default=None, metavar="NAME|FILE",
+                   help="evaluate on a suite: test, ood, train, a Scenario YAML file or a folder of them")
+    p.add_argument("--tasks", type=cli.integer(1), default=None, metavar="N", help="with --suite: the first N tasks")
     args = p.parse_args(argv)
+    if args.tasks is not None and args.suite is None:
+        p.error("--tasks: only with --suite")
+    if args.suite is not None and (args.video or args.start_kick is not None):
+        p.error("--suite: not with --video or --start-kick (one episode per task, unperturbed)")
     if args.start_kick is not None and len(args.start_kick) not in (0, 2):
         p.error(f"--start-kick: expected nothing or two finite numbers >= 0 (V m/s, W rad/s), got {args.start_kick}")
     if not (args.run_dir / "config.yml").is_file():
@@ -35,6 +48,16 @@ def parse_args(argv=None):
 @cli.command(PROG)
 def main(argv=None) -> int:
     args = parse_args(argv)
+    if args.suite is not None:
+        from train.run import evaluate_run_on_suite, suite_evaluation_file
+
+        s = evaluate_run_on_suite(args.run_dir, args.suite, args.tasks)
+        rates = ", ".join(f"{lv} {r:.0%}" for lv, r in s["success_rate"].items())
+        print(f"{s['algo']} ({s['env_id']}) on suite {args.suite}: {s['tasks']} tasks, success {rates}; "
+              f"median final error {s['final_position_error_m_median']:.3f} m, "
+              f"{s['final_yaw_error_rad_median']:.3f} rad; failures {s['failures'] or 'none'}")
+        print(f"wrote {suite_evaluation_file(args.run_dir, args.suite)}")
+        return 0
     from baselines.expert.perturb import START_KICK
 
     kick = None

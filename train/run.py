@@ -22,6 +22,7 @@ import yaml
 
 import eva_gym  # noqa: F401
 from eva_gym.cli import atomic_dir
+from eva_gym.suites import SUITES
 from train.config import ALGO_KEYS, ALGORITHMS, ConfigError, policy_kwargs, resolve
 from train.policy_eval import EVAL_SEED_BASE, run_episodes, sb3_policy, summarize
 
@@ -271,6 +272,41 @@ def evaluate_run(run_dir: Path, episodes: int = 20, video: bool = False, seed_ba
     summary.update({"run": str(run_dir), "algo": cfg["algo"], "env_id": cfg["env_id"], "seeds": seeds,
                     "start_kick": list(start_kick) if start_kick else None})
     evaluation_file(run_dir, start_kick).write_text(json.dumps(summary, indent=1, default=float))
+    return summary
+
+
+def suite_evaluation_file(run_dir: Path, suite: "str | Path") -> Path:
+    """Where :func:`evaluate_run_on_suite` writes: ``evaluation_suite_{name}.json`` (a file or
+    folder suite by its stem)."""
+    name = str(suite) if str(suite) in SUITES else Path(suite).stem
+    return Path(run_dir) / f"evaluation_suite_{name}.json"
+
+
+def evaluate_run_on_suite(run_dir: Path, suite: "str | Path", n: int | None = None, progress: bool = True) -> dict:
+    """A saved run on a suite (``train``, ``test``, ``ood``, a folder of YAML files or one file):
+    one episode per task, in EvaCrawl-v0 for a run trained there, else in the run's own env id
+    with ``scenario=`` each task (:func:`eva_gym.suites.evaluate`). Writes
+    :func:`suite_evaluation_file` and returns its content: the success rate per level, per
+    failure class, the median final errors, and every episode."""
+    from collections import Counter
+
+    from eva_gym.suites import evaluate, load_suite
+
+    tasks = load_suite(suite, n)  # a bad suite name is refused before the model loads
+    model, vecnorm, cfg = load_run(run_dir)
+    env_kwargs = {k: v for k, v in (cfg.get("env_kwargs") or {}).items() if k != "scenario"}
+    res = evaluate(sb3_policy(model, vecnorm), tasks, env_kwargs=env_kwargs, progress=progress, env_id=cfg["env_id"])
+    eps = res["episodes"]
+    summary = {"run": str(run_dir), "algo": cfg["algo"], "env_id": cfg["env_id"], "suite": str(suite),
+               "tasks": len(eps), "success_rate": res["success_rate"],
+               "failures": dict(Counter(e["failure"] or "not reached" for e in eps if not e["success"])),
+               "final_position_error_m_median": float(np.median([e["final_position_error_m"] for e in eps])),
+               "final_yaw_error_rad_median": float(np.median([e["final_yaw_error_rad"] for e in eps])),
+               "episodes": eps}
+    out = suite_evaluation_file(run_dir, suite)
+    tmp = out.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(summary, indent=1, default=float))
+    tmp.replace(out)
     return summary
 
 

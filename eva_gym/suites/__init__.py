@@ -80,9 +80,17 @@ def _act_fn(policy) -> Callable[[np.ndarray], np.ndarray]:
     raise TypeError("policy: expected a callable obs -> action or an object with predict(obs, deterministic=True)")
 
 
+CRAWL_ID = "EvaCrawl-v0"
+
+
 def evaluate(policy, suite: "str | Path | Iterable[SuiteTask]", *, n: int | None = None,
-             env_kwargs: dict | None = None, wrappers=(), progress: bool = False) -> dict[str, Any]:
-    """Run ``policy`` once on every task of ``suite`` in ``EvaCrawl-v0`` (seed = task index).
+             env_kwargs: dict | None = None, wrappers=(), progress: bool = False,
+             env_id: str = CRAWL_ID) -> dict[str, Any]:
+    """Run ``policy`` once on every task of ``suite`` in ``env_id`` (seed = task index).
+
+    ``EvaCrawl-v0`` (the default) runs every task in one env (``reset(options={"scenario": ...})``);
+    another id (a policy trained on ``EvaHandrail-v0``, whose observation has no rail map) gets
+    one ``gym.make(env_id, scenario=task)`` per task, so its own observation sees each layout.
 
     Returns ``{"episodes": [...], "success_rate": {level: rate, "all": rate}}``; an episode
     record has task, level, success, failure, final_position_error_m, final_yaw_error_rad,
@@ -95,9 +103,18 @@ def evaluate(policy, suite: "str | Path | Iterable[SuiteTask]", *, n: int | None
 
     tasks = load_suite(suite, n) if isinstance(suite, (str, Path)) else list(suite)[:n]
     act = _act_fn(policy)
-    env = gym.make("EvaCrawl-v0", **(env_kwargs or {}))
-    for w in wrappers:
-        env = w(env)
+
+    def make(scenario=None):
+        kw = dict(env_kwargs or {})
+        if scenario is not None:
+            kw["scenario"] = scenario
+        e = gym.make(env_id, **kw)
+        for w in wrappers:
+            e = w(e)
+        return e
+
+    one = env_id == CRAWL_ID
+    env = make() if one else None
     episodes = []
     it = tasks
     if progress:
@@ -106,7 +123,13 @@ def evaluate(policy, suite: "str | Path | Iterable[SuiteTask]", *, n: int | None
         it = tqdm(tasks, desc="evaluate", unit="task", disable=None)
     try:
         for k, task in enumerate(it):
-            obs, info = env.reset(seed=k, options={"scenario": task.scenario})
+            if one:
+                obs, info = env.reset(seed=k, options={"scenario": task.scenario})
+            else:
+                if env is not None:
+                    env.close()
+                env = make(task.scenario)
+                obs, info = env.reset(seed=k)
             log, done = EpisodeLog(info, k), False
             while not done:
                 obs, r, term, trunc, info = env.step(act(obs))
@@ -119,7 +142,8 @@ def evaluate(policy, suite: "str | Path | Iterable[SuiteTask]", *, n: int | None
                 "time_s": ep.time_s, "return": ep.episode_return, "grasps": sum(ep.grasps.values()),
                 "slips": ep.slips, "contact_impulse_Ns": ep.contact_impulse_Ns})
     finally:
-        env.close()
+        if env is not None:
+            env.close()
     rates = {}
     for level in sorted({e["level"] for e in episodes}) + ["all"]:
         sel = [e["success"] for e in episodes if level == "all" or e["level"] == level]
