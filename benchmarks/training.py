@@ -8,7 +8,7 @@ Hyperparameters are the project's (train/hyperparams), one torch thread.
 Key ``sac_gradient_step_ms``: {implementation: median wall time of one gradient step at the YAML's
 batch size and network}, side by side: SB3's SAC on torch, and when ``sbx-rl`` is installed (it is
 optional: ``pip install sbx-rl``, JAX on CPU) SBX's SAC and CrossQ on the same replay data (the
-buffer filled with the same random transitions). SBX's first call compiles (JIT), excluded.
+buffer filled with the same random transitions). SBX's JIT compiles are excluded (four warm-up calls).
 """
 from __future__ import annotations
 
@@ -65,8 +65,11 @@ def _gradient_step_ms(cls, steps: int, repeats: int, **extra) -> float:
     model = cls("MlpPolicy", venv, seed=0, device="cpu", batch_size=cfg["batch_size"], learning_starts=2000,
                 policy_kwargs=net, **extra)
     model.learn(2000)  # random actions into the buffer (learning_starts): no gradient step yet
-    # warm up, and SBX's JIT compile (one per gradient_steps value: the same value as timed)
-    model.train(gradient_steps=steps, batch_size=cfg["batch_size"])
+    # warm up, and SBX's JIT compiles: one per gradient_steps value (the same value as timed) and,
+    # for CrossQ, per phase of its policy delay: its first three calls took 190-225 ms a step, the
+    # fourth on 12 ms (measured)
+    for _ in range(4):
+        model.train(gradient_steps=steps, batch_size=cfg["batch_size"])
     rates = []
     for _ in range(repeats):
         t = time.perf_counter()

@@ -32,7 +32,9 @@ tasks, and two tasks are too few to fit or check a rule from task features. Succ
 StartKick (along_rail / multi_rail), 2026-12-18:
 
 - this set (stance gain 0.4, local replan at 3 cm drift, unloading over the last 0.45 s of a
-  grasp): 0.95 / 0.95; on seeds 0..19, not used to choose it: 0.95 / 0.85 (multi_rail's three
+  grasp): 0.95 / 0.95 when chosen; re-measured on the code of 2026-12-18 evening
+  (``python -m benchmarks.expert --full``, results/expert/benchmark_full.json): 0.95 / 0.90 (multi_rail
+  misses a grasp on seeds 1008 and 1019; 0.90 already at 4503d5e~1); on seeds 0..19, not used to choose it: 0.95 / 0.85 (multi_rail's three
   failures are missed grasps, 11-14 cm off at the end);
 - the former per-name sets: along_rail's (gain 0.5, 3 cm, unloading 0.45 s) 1.00 / 0.80, and
   multi_rail's (gain 0.2, 5 cm, grip governor at 0.9 of the rating) 0.25 / 1.00;
