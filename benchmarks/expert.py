@@ -9,7 +9,10 @@ _planner / _noreplan (20 N for 0.2 s at t = 3 s, random horizontal direction; dr
 expert's local blend, by the planner replanning from the executed state with the blend as its
 fallback, or not at all), expert_planner_replan_success_rate (of the replans the planner
 attempted in those episodes, not refused before solving for a schedule mismatch, the fraction
-that solved), expert_episode_wall_s, and (full) expert_success_rate_paper_controllers: the same
+that solved), planner_replan_executed_success_rate / planner_replan_executed_time_s (issue 23: every
+planner replan the expert tries from the states it visits, in the pushed episodes and in unpushed
+ones; the time is IPOPT's, median, p95 and the number of tries, failed tries included),
+expert_episode_wall_s, and (full) expert_success_rate_paper_controllers: the same
 seeds with the paper's controllers as the env's tracker (baselines.expert.rollout.paper_tracker).
 Starts are perturbed with baselines.expert.perturb.StartKick (random torso twist within 1 cm/s, 0.01 rad/s).
 quick: 5 seeds, no push study; full: 20 seeds (1000..1019) and the push study. The one expert set
@@ -69,6 +72,8 @@ def run(quick: bool, scenario_files=(), n_seeds: int | None = None) -> dict:
         out["expert_push_success_rate_replan"] = {}
         out["expert_push_success_rate_planner"] = {}
         out["expert_planner_replan_success_rate"] = {}
+        out["planner_replan_executed_success_rate"] = {}
+        out["planner_replan_executed_time_s"] = {}
         out["expert_push_success_rate_noreplan"] = {}
         out["expert_success_rate_paper_controllers"] = {}
     for key, (env_id, scen) in tasks(scenario_files).items():
@@ -89,6 +94,15 @@ def run(quick: bool, scenario_files=(), n_seeds: int | None = None) -> dict:
                                                                        planner_replan=True)
             tries = [r["success"] for m in ms_p for r in m["planner_replans"] if r["iterations"] > 0]
             out["expert_planner_replan_success_rate"][key] = float(np.mean(tries)) if tries else float("nan")
+            # issue 23: the planner's replans from the states the expert visits, pushed and not
+            ms_q, _ = _rate(env_id, scen, seeds, (StartKick,), planner_replan=True)
+            rows = [r for m in ms_p + ms_q for r in m["planner_replans"] if r["iterations"] > 0]
+            out["planner_replan_executed_success_rate"][key] = (float(np.mean([r["success"] for r in rows]))
+                                                                if rows else float("nan"))
+            times = [r["solve_time_s"] for r in rows]
+            out["planner_replan_executed_time_s"][key] = (
+                {"median": float(np.median(times)), "p95": float(np.percentile(times, 95)), "tries": len(times)}
+                if times else {"median": float("nan"), "p95": float("nan"), "tries": 0})
             _, out["expert_push_success_rate_noreplan"][key] = _rate(env_id, scen, seeds, (StartKick, TorsoPush),
                                                                      replan=False)
             _, out["expert_success_rate_paper_controllers"][key] = _rate(env_id, scen, seeds, (StartKick,),
