@@ -59,7 +59,7 @@ def policy_decision_us(n: int) -> tuple[dict, dict]:
 
 def planner_solve_wall_s(n_test: int) -> dict:
     """{task: cold wall s, task/warm: wall s with the solver built} (plan_scenario, in process)."""
-    from baselines.planner import formulation
+    from baselines.planner.formulation import clear_solver_cache
     from baselines.planner.solve import plan_scenario
     from eva_gym.registration import ENV_SCENARIOS
     from eva_gym.suites import load_suite
@@ -68,7 +68,7 @@ def planner_solve_wall_s(n_test: int) -> dict:
     tasks += [(f"test[{k}]", t.scenario) for k, t in enumerate(load_suite("test", n=n_test))]
     out = {}
     for name, sc in tasks:
-        formulation._SOLVER_CACHE.clear()
+        clear_solver_cache()
         t0 = time.perf_counter()
         res = plan_scenario(sc)
         out[name] = time.perf_counter() - t0

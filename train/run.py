@@ -271,7 +271,7 @@ def evaluate_run(run_dir: Path, episodes: int = 20, video: bool = False, seed_ba
     summary = summarize(eps)
     summary.update({"run": str(run_dir), "algo": cfg["algo"], "env_id": cfg["env_id"], "seeds": seeds,
                     "start_kick": list(start_kick) if start_kick else None})
-    evaluation_file(run_dir, start_kick).write_text(json.dumps(summary, indent=1, default=float))
+    _write_json(evaluation_file(run_dir, start_kick), summary)
     return summary
 
 
@@ -303,11 +303,15 @@ def evaluate_run_on_suite(run_dir: Path, suite: "str | Path", n: int | None = No
                "final_position_error_m_median": float(np.median([e["final_position_error_m"] for e in eps])),
                "final_yaw_error_rad_median": float(np.median([e["final_yaw_error_rad"] for e in eps])),
                "episodes": eps}
-    out = suite_evaluation_file(run_dir, suite)
-    tmp = out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(summary, indent=1, default=float))
-    tmp.replace(out)
+    _write_json(suite_evaluation_file(run_dir, suite), summary)
     return summary
+
+
+def _write_json(path: Path, obj) -> None:
+    """An evaluation file, written whole or not at all (a temporary file, then renamed)."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=1, default=float))
+    tmp.replace(path)
 
 
 def random_policy_success(env_id: str, episodes: int, seed: int = 0, env_kwargs: dict | None = None) -> float:

@@ -185,7 +185,6 @@ class TrackingController:
         self.limit = np.zeros(self.nu)
         for h in HANDS:
             self.limit[self.robot.actuator_ids[h]] = self.robot.torque_limit_Nm[h]
-        self._lo = -self.limit
         self._q_rest = np.concatenate([self.q_s[h] for h in HANDS])
         self._ids = np.concatenate([self.robot.actuator_ids[h] for h in HANDS])
         self._u = np.zeros(self.nu)
@@ -264,16 +263,12 @@ class TrackingController:
         if not tracked:
             empty = (np.zeros((0, 14)), np.zeros(0), np.zeros(0), np.zeros(0))
             return world, torso, lambda t: empty, own, idle
-        if len(set(frames)) == 1:
+        if len(set(frames)) == 1:  # one hand, or both (rows 0:6): a view of the stacked rows
             Jn, pn, vn, an = names[frames[0]]
-            if len(tracked) == len(HANDS):
-                def rows_of(t):
-                    return getattr(t, Jn), getattr(t, pn), getattr(t, vn), getattr(t, an)
-            else:
-                r = slice(rows[0][0], rows[0][0] + 3)
+            r = slice(rows[0][0], rows[-1][0] + 3)
 
-                def rows_of(t):
-                    return getattr(t, Jn)[r], getattr(t, pn)[r], getattr(t, vn)[r], getattr(t, an)[r]
+            def rows_of(t):
+                return getattr(t, Jn)[r], getattr(t, pn)[r], getattr(t, vn)[r], getattr(t, an)[r]
             return world, torso, rows_of, own, idle
 
         def stacked(t):
@@ -361,13 +356,20 @@ class PaperHandTracker:
             self._dadr = np.concatenate([robot.dof_adr[h] for h in HANDS])
         self._v0 = np.zeros((len(HANDS), 3))
         self._a0 = np.zeros(3 * len(HANDS))
-        subsets = [(h,) for h in HANDS] + [tuple(HANDS)]
-        self._torso_frames = {hs: ("torso",) * len(hs) for hs in subsets}
+        # a subset of hands (HANDS order) -> its rows in the stacked (6,) targets
+        self._rows = {**{(h,): slice(3 * i, 3 * i + 3) for i, h in enumerate(HANDS)}, tuple(HANDS): slice(0, 3 * len(HANDS))}
         self._p_key = None  # the last target (its bytes: the cheapest equality test), when it came, its velocity
         self._p_last = None
         self._t_last = 0.0
         self._v_ff = np.zeros((len(HANDS), 3))
         self._q_ref = None
+
+    def _torso(self, ctrl: TrackingController, data, hands: tuple[str, ...], P, V, q_rest) -> np.ndarray:
+        """``ctrl``'s torques (all actuators) for these hands' torso-frame targets, their rows of
+        the stacked targets P and velocities V."""
+        r = self._rows[hands]
+        return ctrl.torques(data.qpos, data.qvel, hands, ("torso",) * len(hands), P[r], V[r], self._a0[r], q_rest,
+                            record=False)
 
     def __call__(self, model, data, p_target_B, latched) -> np.ndarray:
         """14 arm torques, N m, for torso-frame targets (2, 3) and latched flags (2,)."""
@@ -386,11 +388,10 @@ class PaperHandTracker:
             self._p_last, self._t_last = p_target_B.copy(), t
             self._q_ref = None
         v = self._v_ff if self.velocity_feedforward else self._v0
-        qpos, qvel = data.qpos, data.qvel
+        P, V = p_target_B.ravel(), v.ravel()
         free_ctrl = self._free
         if not latched.any() or self.latched_law == self.params.law:
-            return free_ctrl.torques(qpos, qvel, HANDS, self._torso_frames[HANDS], p_target_B.ravel(), v.ravel(),
-                                     self._a0, free_ctrl._q_rest, record=False)[self._ids]
+            return self._torso(free_ctrl, data, HANDS, P, V, free_ctrl._q_rest)[self._ids]
         free = tuple(h for i, h in enumerate(HANDS) if not latched[i])
         if self.latched_law == "servo" or self.params.variant == "single":
             # each arm its own law: the free ones the paper's, the held ones latched_law
@@ -404,24 +405,16 @@ class PaperHandTracker:
                         if not latched[i]:
                             q_rest[7 * i: 7 * i + 7] = self._q_ref[7 * i: 7 * i + 7]
                 u_h = np.zeros(free_ctrl.nu)
-                u_h[self._ids] = self._kp * (self._q_ref - qpos[self._qadr]) - self._kd * qvel[self._dadr]
+                u_h[self._ids] = self._kp * (self._q_ref - data.qpos[self._qadr]) - self._kd * data.qvel[self._dadr]
             else:
                 held = tuple(h for i, h in enumerate(HANDS) if latched[i])
-                rows = np.concatenate([np.arange(3 * HANDS.index(h), 3 * HANDS.index(h) + 3) for h in held])
-                u_h = self._held.torques(qpos, qvel, held, self._torso_frames[held], p_target_B.ravel()[rows],
-                                         v.ravel()[rows], self._a0[rows], self._held._q_rest, record=False)
-            if free:
-                rows = np.concatenate([np.arange(3 * HANDS.index(h), 3 * HANDS.index(h) + 3) for h in free])
-                u = free_ctrl.torques(qpos, qvel, free, self._torso_frames[free], p_target_B.ravel()[rows],
-                                      v.ravel()[rows], self._a0[rows], q_rest, record=False)
-            else:
-                u = np.zeros(free_ctrl.nu)
+                u_h = self._torso(self._held, data, held, P, V, self._held._q_rest)
+            u = self._torso(free_ctrl, data, free, P, V, q_rest) if free else np.zeros(free_ctrl.nu)
             for i, h in enumerate(HANDS):
                 if latched[i]:
                     ids = free_ctrl.robot.actuator_ids[h]
                     u[ids] = u_h[ids]
         # combined variant with a law of its own for held hands: the held law on both
         else:
-            u = self._held.torques(qpos, qvel, HANDS, self._torso_frames[HANDS], p_target_B.ravel(), v.ravel(),
-                                   self._a0, self._held._q_rest, record=False)
+            u = self._torso(self._held, data, HANDS, P, V, self._held._q_rest)
         return u[self._ids]

@@ -306,8 +306,8 @@ class FreeFloatingDynamics:
         ones, its drift the fixed-base one.
 
         One CRBA and one RNEA on the free-floating model, one forward pass per frame asked for;
-        Eq. 23-24 and 28 in compiled kernels (:mod:`baselines.control.kernels`); the state
-        conversion is written out (eva_gym.pin_model's table) instead of going through copies. Issue 23 asks a two-arm controller step to take
+        the state conversion (eva_gym.pin_model's table) and Eq. 23-24 and 28 in compiled kernels
+        (:mod:`baselines.control.kernels`). Issue 23 asks a two-arm controller step to take
         <= 50 us; ``python -m benchmarks --only control`` measures it. The returned object and its
         arrays are this instance's buffers, overwritten by the next call; its values equal
         :meth:`terms`' (tested).
@@ -316,8 +316,8 @@ class FreeFloatingDynamics:
         qpos = np.asarray(qpos_mj, dtype=float)
         qvel = np.asarray(qvel_mj, dtype=float)
         q, v, out = self._q, self._v, self._out
-        if qpos.shape != (21,) or qvel.shape != (20,):
-            raise ValueError(f"qpos, qvel: expected shapes (21,), (20,), got {qpos.shape}, {qvel.shape}")
+        if qpos.shape != (m.nq,) or qvel.shape != (m.nv,):
+            raise ValueError(f"qpos, qvel: expected shapes ({m.nq},), ({m.nv},), got {qpos.shape}, {qvel.shape}")
         if not _k.mj_to_pin(qpos, qvel, q, v):
             raise ValueError("qpos, qvel: non-finite state (or a zero quaternion)")
         M = pin.crba(m, d, q)  # Pinocchio >= 3 returns it symmetric (checked in the tests)
@@ -364,7 +364,7 @@ class FreeFloatingDynamics:
         s = self._span(arms)
         c = slice(s.start - N_BASE, s.stop - N_BASE)
         t = self.arm_terms(qpos_mj, qvel_mj, world=bool(hands), torso=bool(torso_hands))
-        rows = {h: slice(3 * i, 3 * i + 3) for i, h in enumerate(HANDS)}
+        rows = dict(zip(HANDS, _ROWS))
         out = ReducedTerms(t.M_star[c, c].copy(), t.C_star[c].copy(),
                            {h: t.J_W[rows[h], c].copy() for h in hands},
                            {h: t.a_W[rows[h]].copy() for h in hands},

@@ -159,6 +159,11 @@ SOLVER_CACHE_SIZE = 16
 _SOLVER_CACHE: "OrderedDict[tuple, tuple]" = OrderedDict()
 
 
+def clear_solver_cache() -> None:
+    """Drop every built solver: the next solve of each structure builds again (a cold solve)."""
+    _SOLVER_CACHE.clear()
+
+
 class _Nlp:
     """Flat variable and constraint bookkeeping with names (for diagnosing a failed solve)."""
 
