@@ -21,10 +21,11 @@ Keys (``python -m benchmarks --only family``):
   slip, no env failure); ``family_expert_failures``: the episodes that did not, per failure class
   (:func:`baselines.expert.rollout.failure_class`; ``missed_grasp`` there: a grasp missed or latched
   more than 2 cm off its planned point, and the goal not reached).
-- ``python -m benchmarks.family [--per-level N] [--costs NAME ...] [--final-hold S]``: the
-  planner and expert figures alone with a planner variant (optional cost families such as
-  ``box_centre`` added, ``final_hold_min_s``), as JSON: the levers of issue 21, measured by one
-  command.
+- ``python -m benchmarks.family [--per-level N] [--costs NAME ...] [--final-hold S] [--expert
+  NAME=VALUE ...] [--yaw-hold]``: the planner and expert figures alone with a planner variant
+  (optional cost families such as ``box_centre`` added, ``final_hold_min_s``) and an expert
+  variant (ExpertParams fields, e.g. ``clock=true``; the servo tracker's single-support yaw hold),
+  as JSON: the levers of issue 21, measured by one command.
 - ``labelled_episodes_per_min`` (full only): ``baselines.expert.labelling.run`` on EvaCrawl-v0 with 1
   and 2 Ray workers (embedded Ray, fresh workers: their solver builds included), 4 episodes each.
 """
@@ -87,13 +88,17 @@ def env_figures(quick: bool) -> dict:
             "crawl_to_handrail_step_ratio": statistics.median([a / b for a, b in zip(same, r)])}
 
 
-def family_figures(per_level: int, planner_params=None, progress=None) -> dict:
+def family_figures(per_level: int, planner_params=None, progress=None, expert_overrides=None,
+                   yaw_hold: bool = False) -> dict:
     """The planner's and the expert's figures on the first ``per_level`` test tasks of each level;
     ``planner_params``: a PlannerParameters other than the default (e.g. an optional cost family
     on), with which every task is planned (:func:`baselines.planner.solve.plan_scenario`) and then
-    executed by the default expert; ``progress(k, n, line)`` after each task."""
+    executed by the expert (:func:`baselines.expert.rollout.expert_params` with
+    ``expert_overrides``; ``yaw_hold``: the env's tracker holds a single held hand's relative yaw,
+    ``JointServoTracker(hold_yaw_weight_m=1.0)``); ``progress(k, n, line)`` after each task."""
     from baselines.expert.perturb import StartKick
-    from baselines.expert.rollout import FAILURE_CLASSES, plan_for, rollout
+    from baselines.expert.rollout import FAILURE_CLASSES, expert_params, plan_for, rollout
+    from eva_gym.trackers import JointServoTracker
     from baselines.planner.solve import plan_scenario
     from eva_gym.suites import load_suite
 
@@ -106,7 +111,9 @@ def family_figures(per_level: int, planner_params=None, progress=None) -> dict:
         plan_ok.setdefault(task.level, []).append(res.success)
         if res.success or planner_params is None:  # the default planner's failure: rollout reports it
             m = rollout("EvaHandrail-v0", seed=1000 + k, scenario=task.scenario, wrappers=(StartKick,),
-                        plan=res.plan if res.success else None).metrics
+                        plan=res.plan if res.success else None,
+                        params=expert_params(task.scenario, **(expert_overrides or {})),
+                        env_kwargs={"tracker": JointServoTracker(hold_yaw_weight_m=1.0)} if yaw_hold else None).metrics
         else:
             m = {"reached": False, "failure_class": "plan_failed"}
         if progress is not None:
@@ -148,10 +155,35 @@ def run(quick: bool = False) -> dict:
 PROG = "python -m benchmarks.family"
 
 
+def _expert_overrides(p, items) -> dict:
+    """``NAME=VALUE`` pairs as ExpertParams overrides (values parsed as JSON: true, 0.05; else a
+    string); an unknown field or a bad value is a usage error naming it."""
+    import dataclasses
+    import json
+
+    from baselines.expert.policy import ExpertParams
+
+    fields = {f.name for f in dataclasses.fields(ExpertParams)}
+    out = {}
+    for item in items:
+        name, sep, raw = item.partition("=")
+        if not sep or name not in fields:
+            p.error(f"--expert {item!r}: expected NAME=VALUE with NAME one of ExpertParams' fields ({', '.join(sorted(fields))})")
+        try:
+            out[name] = json.loads(raw)
+        except json.JSONDecodeError:
+            out[name] = raw
+    try:
+        ExpertParams(**out).check()
+    except ValueError as e:
+        p.error(f"--expert: {e}")
+    return out
+
+
 def _run(argv=None) -> int:
-    """``python -m benchmarks.family [--per-level N] [--costs NAME ...] [--final-hold S]``: the
-    family figures with a planner variant (the optional cost families added to the default list,
-    a final hold), printed as JSON."""
+    """``python -m benchmarks.family [--per-level N] [--costs NAME ...] [--final-hold S] [--expert
+    NAME=VALUE ...] [--yaw-hold]``: the family figures with a planner variant (the optional cost
+    families added to the default list, a final hold) and an expert variant, printed as JSON."""
     import dataclasses
     import json
 
@@ -165,7 +197,12 @@ def _run(argv=None) -> int:
     p.add_argument("--costs", nargs="*", default=[], choices=sorted(COSTS), metavar="NAME",
                    help=f"cost families to add to the default list (one of {', '.join(sorted(COSTS))})")
     p.add_argument("--final-hold", type=float, default=None, help="PlannerParameters.final_hold_min_s, s")
+    p.add_argument("--expert", nargs="*", default=[], metavar="NAME=VALUE",
+                   help="ExpertParams fields over DEFAULT_EXPERT (e.g. clock=true replan=false)")
+    p.add_argument("--yaw-hold", action="store_true",
+                   help="the env's tracker holds a single held hand's relative yaw (JointServoTracker(hold_yaw_weight_m=1.0))")
     args = p.parse_args(argv)
+    expert_over = _expert_overrides(p, args.expert)
     if args.per_level < 1:
         p.error(f"--per-level: expected an integer >= 1, got {args.per_level}")
     prm = PlannerParameters()
@@ -181,9 +218,11 @@ def _run(argv=None) -> int:
         b.update(1)
         b.set_postfix_str(line, refresh=False)
 
-    out = family_figures(args.per_level, prm, step)
+    out = family_figures(args.per_level, prm, step, expert_over, args.yaw_hold)
     b.close()
     out["planner_overrides"] = {k: list(v) if isinstance(v, tuple) else v for k, v in over.items()}
+    out["expert_overrides"] = expert_over
+    out["yaw_hold"] = args.yaw_hold
     print(json.dumps(out, indent=1))
     return 0
 

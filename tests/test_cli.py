@@ -431,5 +431,8 @@ def test_family_benchmark_cli_refuses_bad_input(capsys):
     import benchmarks.family as fam
 
     for argv, says in ((["--per-level", "0"], "--per-level"), (["--costs", "nope"], "--costs"),
-                       (["--final-hold", "-1"], "final_hold_min_s"), (["--per-level", "x"], "--per-level")):
+                       (["--final-hold", "-1"], "final_hold_min_s"), (["--per-level", "x"], "--per-level"),
+                       (["--expert", "nope=1"], "NAME one of ExpertParams' fields"),
+                       (["--expert", "clock"], "--expert 'clock'"),
+                       (["--expert", "clock_slow_m=x", "clock=true"], "--expert")):
         refused(capsys, fam.main, fam.PROG, argv, says)

@@ -333,3 +333,89 @@ def test_reach_fallback_grasps_the_planned_rail_inside_the_box(plans):
     ex.p = ExpertParams(reach_margin_m=-1.0)
     assert np.allclose(ex._reachable(i, far, o, R), far["point_W"])
     env.close()
+
+
+def _clock_expert(plans, **params):
+    import gymnasium as gym
+
+    env = gym.make("EvaHandrail-v0")
+    env.reset(seed=0)
+    ex = PlanExpert(plans["along_rail"], env, ExpertParams(clock=True, **params))
+    ex.reset()
+    return ex, env.unwrapped
+
+
+def _tick(ex, u, t_s, latched, lag_m=0.0):
+    """Set the env's time to t_s, the torso lag_m (x) off the reference at the expert's plan
+    time, and move the expert's clock on by one step."""
+    u.data.time = t_s
+    o = ex.reference(ex.plan_time())[0] + np.array([lag_m, 0.0, 0.0])
+    ex._advance_clock(np.asarray(latched, bool), o)
+    return ex.plan_time()
+
+
+def test_plan_clock_waits_for_a_due_grasp_then_gives_up(plans):
+    """ExpertParams.clock: with nothing late the plan time is the env's; a due grasp that has
+    not latched stops it (for at most clock_max_wait_s); a torso lagging past clock_stop_m stops
+    it, between clock_slow_m and clock_stop_m slows it in proportion; behind and on track it
+    runs at clock_catchup x the env's rate, never ahead of the env's time."""
+    ex, u = _clock_expert(plans, clock_max_wait_s=0.5)
+    dt = ex.dt
+    sched = ex.schedule
+    # the first swing's grasp: hand h, due at t_g
+    h, row = min(((h, sched[h][1]) for h in ("left", "right")), key=lambda x: x[1]["t_start_s"])
+    i = ("left", "right").index(h)
+    t_g = row["t_start_s"] - ex.p.lookahead_s
+    both = [True, True]
+    _tick(ex, u, 0.0, both)
+    k0 = int(np.floor(t_g / dt)) - 1
+    for k in range(1, k0 + 1):  # on time, on track: tau = t
+        assert _tick(ex, u, k * dt, both) == pytest.approx(k * dt, abs=1e-9)
+    free = [True, True]
+    free[i] = False
+    t = k0 * dt
+    taus = []
+    for _ in range(int(round(1.0 / dt))):  # the grasp does not latch for 1 s
+        t += dt
+        taus.append(_tick(ex, u, t, free))
+    taus = np.array(taus)
+    still = np.diff(taus) == 0
+    assert still.sum() == pytest.approx(0.5 / dt, abs=1)  # stood still at most clock_max_wait_s ...
+    tau_wait = taus[int(np.argmax(still))]
+    assert row["t_start_s"] - dt - 1e-9 <= tau_wait + ex.p.lookahead_s <= row["t_start_s"] + dt + 1e-9  # ... at the grasp
+    assert taus[-1] > tau_wait + 0.3  # ... then ran on
+    assert ex.clock_wait_s == pytest.approx(0.5, abs=1.5 * dt)
+    # latched now: behind the env's time and on track, it catches up at clock_catchup
+    t += dt
+    tau0 = _tick(ex, u, t, both)
+    t += dt
+    assert _tick(ex, u, t, both) - tau0 == pytest.approx(ex.p.clock_catchup * dt, rel=1e-6)
+    # a lag half-way between clock_slow_m and clock_stop_m: half the rate
+    mid = 0.5 * (ex.p.clock_slow_m + ex.p.clock_stop_m)
+    t += dt
+    tau0 = ex.plan_time()
+    assert _tick(ex, u, t, both, lag_m=mid) - tau0 == pytest.approx(0.5 * dt, rel=1e-3)
+    t += dt
+    tau0 = ex.plan_time()
+    assert _tick(ex, u, t, both, lag_m=ex.p.clock_stop_m + 0.01) == pytest.approx(tau0, abs=1e-12)
+    for _ in range(int(round(20.0 / dt))):  # never ahead of the env
+        t += dt
+        assert _tick(ex, u, t, both) <= t + 1e-12
+    assert ex.plan_time() == pytest.approx(t)
+
+
+def test_plan_clock_settings_are_checked(plans):
+    import gymnasium as gym
+
+    env = gym.make("EvaHandrail-v0")
+    with pytest.raises(ValueError, match="clock_stop_m"):
+        PlanExpert(plans["along_rail"], env, ExpertParams(clock=True, clock_slow_m=0.05, clock_stop_m=0.05))
+    with pytest.raises(ValueError, match="clock_catchup"):
+        PlanExpert(plans["along_rail"], env, ExpertParams(clock=True, clock_catchup=0.9))
+    with pytest.raises(ValueError, match="clock_max_wait_s"):
+        PlanExpert(plans["along_rail"], env, ExpertParams(clock=True, clock_max_wait_s=float("nan")))
+    with pytest.raises(ValueError, match="ExpertParams.clock: expected true or false"):
+        ExpertParams(clock="yes").check()
+    with pytest.raises(ValueError, match="ExpertParams.stance_kp: expected a finite number"):
+        ExpertParams(stance_kp="x").check()
+    assert ExpertParams(clock=True).check().clock

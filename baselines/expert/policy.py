@@ -102,6 +102,61 @@ class ExpertParams:
     reach_after_s: float = 0.3
     """How late a grasp may be before the reach fallback takes over, s (a torso a little behind
     catches up within a few tenths of a second; the built-in crawls' grasps keep their points)."""
+    clock: bool = False
+    """The plan's clock waits for the robot (time scaling): the expert follows the plan at its own
+    time tau, not the env's. tau stops while a planned grasp is due and its hand has not latched
+    (the torso holds the pose planned for that grasp, so the point stays in the swinging hand's
+    box), slows while the torso lags its reference (:attr:`clock_slow_m` to :attr:`clock_stop_m`),
+    and otherwise runs up to :attr:`clock_catchup` times the env's rate while it is behind
+    (tau <= the env's time always). Without it a late grasp is missed for good: the plan runs on,
+    the torso follows it in single support, and the point leaves the hand's box.
+
+    Off by default: measured 2026-12-21 (StartKick, seed 1000 + k), with replan off, the grip
+    governor at 0.8, catch-up 1.6 and slowing from 5 to 12 cm (``python -m benchmarks.family
+    --per-level 10 --expert clock=true replan=false grip_governor_fraction=0.8 clock_catchup=1.6
+    clock_slow_m=0.05 clock_stop_m=0.12 [--yaw-hold]``), the first 30 test tasks reach the goal on
+    12/30 (the default expert: 12/30), and with the servo tracker's single-support yaw hold
+    (``--yaw-hold``) on 17/30; but multi_rail (seeds 1000..1019) falls from 0.90 to 3/10 (clock
+    alone) and 2/20 (with the hold), along_rail 19/20 with the hold. What the clock cannot mend
+    is the torso's yaw in single support: one held point leaves it free, it drifts 0.1-0.2 rad
+    while the clock waits, and that turns the planned point (on the box's edge) out of the box.
+    results/family/README.md has the measured tries."""
+    clock_slow_m: float = 0.03
+    """Torso lag (position, against the reference at tau) at which the clock starts to slow, m."""
+    clock_stop_m: float = 0.08
+    """...and at which it stops, m (linear in between)."""
+    clock_catchup: float = 1.25
+    """Rate of the plan clock while it is behind the env's and nothing holds it back (x real time)."""
+    clock_max_wait_s: float = 2.0
+    """The clock waits at most this long for one grasp (then the plan runs on, as without the clock), s."""
+
+    def check(self) -> "ExpertParams":
+        """Raise ValueError naming the first field whose value is not allowed (called by
+        :class:`PlanExpert`, before any physics runs); returns self."""
+        import dataclasses
+
+        for f in dataclasses.fields(self):
+            v, d = getattr(self, f.name), f.default
+            if isinstance(d, bool):
+                if not isinstance(v, (bool, np.bool_)):
+                    raise ValueError(f"ExpertParams.{f.name}: expected true or false, got {v!r}")
+            elif isinstance(d, (int, float)):
+                if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
+                    raise ValueError(f"ExpertParams.{f.name}: expected a finite number, got {v!r}")
+        if self.attitude not in ("yaw", "full"):
+            raise ValueError(f"ExpertParams.attitude: expected 'yaw' or 'full', got {self.attitude!r}")
+        for name in ("unload_s", "clock_slow_m", "clock_max_wait_s"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"ExpertParams.{name}: expected a finite number >= 0, got {getattr(self, name)!r}")
+        if not (0.0 <= self.grip_governor_fraction <= 1.0):
+            raise ValueError("ExpertParams.grip_governor_fraction: expected a fraction in [0, 1] (0: off), "
+                             f"got {self.grip_governor_fraction!r}")
+        if not self.clock_stop_m > self.clock_slow_m:
+            raise ValueError(f"ExpertParams.clock_stop_m: expected a finite number > clock_slow_m "
+                             f"({self.clock_slow_m}), got {self.clock_stop_m!r}")
+        if not self.clock_catchup >= 1.0:
+            raise ValueError(f"ExpertParams.clock_catchup: expected a finite number >= 1, got {self.clock_catchup!r}")
+        return self
 
 
 class PlanExpert:
@@ -120,13 +175,7 @@ class PlanExpert:
         self.eps = np.asarray(rb.workspace_half_extent_m, float)
         self.T = float(self.env.scenario.duration)
         self.dt = float(self.env.dt)
-        if self.p.attitude not in ("yaw", "full"):
-            raise ValueError(f"ExpertParams.attitude: expected 'yaw' or 'full', got {self.p.attitude!r}")
-        if not (np.isfinite(self.p.unload_s) and self.p.unload_s >= 0):
-            raise ValueError(f"ExpertParams.unload_s: expected a finite number >= 0 (s), got {self.p.unload_s!r}")
-        if not (0.0 <= self.p.grip_governor_fraction <= 1.0):
-            raise ValueError("ExpertParams.grip_governor_fraction: expected a fraction in [0, 1] (0: off), "
-                             f"got {self.p.grip_governor_fraction!r}")
+        self.p.check()
         self._load(plan)
         self.reset()
 
@@ -164,15 +213,47 @@ class PlanExpert:
         self._blend_s = self._yaw_blend_s = self.p.replan_blend_s
         self.n_replans = 0
         self.n_planner_replans = 0
+        self._tau = 0.0  # the plan's time (ExpertParams.clock); the env's time without the clock
+        self._tau_real = None
+        self._wait_s = 0.0
+        self.clock_wait_s = 0.0
+        """Time the plan clock stood still waiting for grasps over the episode, s."""
         self.latch_plan_points = {h: [] for h in HANDS}
         """Per hand, for each latch after the start, the planned point of that grasp in the plan
         in force when it latched (a planner replan may move grasps not yet begun)."""
         self._latched_prev = np.array([h in self.env.scenario.start.grasping for h in HANDS])
-        self.log = {"t": [], "o_des_W": [], "rpy_des": [], "o_W": [], "rpy": [], "cmd": [], "latched": [],
+        self.log = {"t": [], "tau": [], "o_des_W": [], "rpy_des": [], "o_W": [], "rpy": [], "cmd": [], "latched": [],
                     "wrench_W": []}
 
-    def _time(self) -> float:
-        return float(self.env.data.time)
+    def plan_time(self) -> float:
+        """The plan time the expert follows (s): the env's time, or tau with :attr:`ExpertParams.clock`."""
+        return self._tau if self.p.clock else float(self.env.data.time)
+
+    def _advance_clock(self, latched: np.ndarray, o: np.ndarray) -> None:
+        """Move tau on by one env step (:attr:`ExpertParams.clock`), from the state now."""
+        p, t_real = self.p, float(self.env.data.time)
+        if self._tau_real is None or t_real < self._tau_real:  # first call of an episode
+            self._tau, self._tau_real = t_real, t_real
+            return
+        h = t_real - self._tau_real
+        self._tau_real = t_real
+        tau, ta = self._tau, self._tau + p.lookahead_s
+        waiting = False
+        for i, hand in enumerate(HANDS):
+            cur, _ = self._grasp_rows(hand, ta)
+            if not latched[i] and cur is not None and cur["t_start_s"] > 1e-9:
+                waiting = True
+        if waiting and self._wait_s < p.clock_max_wait_s:
+            self._wait_s += h
+            self.clock_wait_s += h
+            return
+        if not waiting:
+            self._wait_s = 0.0
+        lag = float(np.linalg.norm(o - self.reference(tau)[0]))
+        rate = float(np.clip((p.clock_stop_m - lag) / (p.clock_stop_m - p.clock_slow_m), 0.0, 1.0))
+        if rate >= 1.0 and tau < t_real:
+            rate = p.clock_catchup
+        self._tau = min(tau + rate * h, t_real)
 
     def reference(self, t_s: float, blend: bool = True):
         """Planned torso origin (m, world), rotation and rpy (rad) at t_s, with any replan blend
@@ -191,7 +272,7 @@ class PlanExpert:
         """Replan from the current state: with the planner when a replanner is set and it succeeds
         (blend into the new plan by its replan node), else the torso reference alone (blend into
         the plan over ``replan_blend_s``)."""
-        t = self._time() if t_s is None else t_s
+        t = self.plan_time() if t_s is None else t_s
         blend = {"r": (t, self.p.replan_blend_s), "yaw": (t, self.p.replan_blend_s)}
         if self.replanner is not None:
             out = self.replanner(self, t)
@@ -252,14 +333,16 @@ class PlanExpert:
     def __call__(self, obs, info) -> np.ndarray:
         """The action (8,), float32, for the env's current state."""
         env, d, p = self.env, self.env.data, self.p
-        t = self._time()
-        ta = t + p.lookahead_s
         o = d.xpos[env.torso_body_id].copy()
         R = d.xmat[env.torso_body_id].reshape(3, 3).copy()
-        o_des, R_des, rpy_des = self.reference(ta)
-
         sl = env.observation_structure
         latched_now = np.asarray(obs[sl["latched"]], float) > 0.5
+        if p.clock:
+            self._advance_clock(latched_now, o)
+        t = self.plan_time()
+        ta = t + p.lookahead_s
+        o_des, R_des, rpy_des = self.reference(ta)
+
         rising = latched_now & ~self._latched_prev
         new_latch = bool(rising.any())
         for i in np.flatnonzero(rising):
@@ -330,7 +413,8 @@ class PlanExpert:
         a_t = np.clip((target - self.p_bar) / self.eps, -1.0, 1.0)
         a[0:3], a[3], a[4:7], a[7] = a_t[0], cmd[0], a_t[1], cmd[1]
         lg = self.log
-        lg["t"].append(t)
+        lg["t"].append(float(d.time))
+        lg["tau"].append(t)
         o_log, _, rpy_log = self.reference(t)
         lg["o_des_W"].append(o_log)
         lg["rpy_des"].append(rpy_log)

@@ -264,6 +264,8 @@ def _episode(env, seed, plan, params, render, planner_replan, paper_controllers)
         "n_replans": expert.n_replans,
         "n_planner_replans": expert.n_planner_replans,
         "planner_replans": [] if replanner is None else replanner.log,
+        "clock_wait_s": expert.clock_wait_s,
+        "plan_clock_end_s": expert.plan_time(),
     })
     metrics["reached"] = reached(metrics)
     # issue 6's success: the goal reached, and every due grasp made near its planned point (a
@@ -298,6 +300,6 @@ def _plan_failed(ep: Episode, u, reason: str) -> RolloutResult:
     """The metrics of an episode not run because the planner failed: the state at reset."""
     metrics = _metrics(ep, u, {h: [] for h in HANDS}, 0, reason or "planner failed")
     metrics.update({"return": 0.0, "contact_impulse_Ns": 0.0, "n_replans": 0, "n_planner_replans": 0,
-                    "planner_replans": [], "success": False, "reached": False})
+                    "planner_replans": [], "clock_wait_s": 0.0, "plan_clock_end_s": 0.0, "success": False, "reached": False})
     metrics["failure_class"] = failure_class(metrics)
     return RolloutResult(metrics)
