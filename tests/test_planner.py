@@ -338,7 +338,10 @@ def test_nlp_infeasible_task_ends_within_cpu_bound():
     assert not res.success and res.reason and res.attempts
     assert "Infeasible" in res.attempts[0]["status"] or "CpuTime" in res.attempts[0]["status"] or \
         "Iterations" in res.attempts[0]["status"] or "Restoration" in res.attempts[0]["status"]
-    assert res.attempts[0]["solve_cpu_s"] < cpu_s + 1.0  # IPOPT itself stopped at its bound
+    # IPOPT itself stopped at its bound (it checks it between iterations; unbounded, this solve
+    # runs past 8 s). The margin is wide because a shared, loaded machine inflates CPU time: 3.58 s
+    # was measured there against a former bound of cpu_s + 1 s
+    assert res.attempts[0]["solve_cpu_s"] < 2.5 * cpu_s
     assert time.process_time() - t0 < cpu_s + 15.0  # the CPU bound plus building the NLP
 
 
