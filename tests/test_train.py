@@ -388,3 +388,43 @@ def test_curves_refuses_a_malformed_demos_argument(capsys):
     for bad, says in (("eva/a-v0", "expected ID=DATASET"), ("EvaFoo-v0=eva/a-v0", "'EvaFoo-v0' is not a task")):
         assert curves.main(["--demos", bad]) == 2
         assert says in capsys.readouterr().err
+
+
+def test_shipped_policy_names_are_checked():
+    from train.policies import names, path, resolve_run
+
+    assert names(), "train/policies ships no policy"
+    with pytest.raises(ValueError, match="expected one of"):
+        path("ppo_bc-NoSuchEnv-v0")
+    with pytest.raises(ValueError, match="neither a finished"):
+        resolve_run("ppo_bc-NoSuchEnv-v0")
+    assert resolve_run(names()[0]) == path(names()[0])
+
+
+@pytest.mark.parametrize("name", ["ppo_bc-EvaHandrail-v0"])
+def test_shipped_policy_crawls_to_the_goal(name):
+    """A shipped policy loads by name and, on its own env id, reaches the goal (the env's success:
+    torso within 3 cm and 0.05 rad, both hands holding) from the start and from a kicked start."""
+    from baselines.expert.perturb import StartKick
+    from train.policies import load, load_policy
+
+    _, _, cfg = load(name)
+    act = load_policy(name)
+    for kick in (False, True):
+        env = gym.make(cfg["env_id"], **cfg.get("env_kwargs", {}))
+        env = StartKick(env) if kick else env
+        obs, info = env.reset(seed=3)
+        done = False
+        while not done:
+            obs, _, term, trunc, info = env.step(act(obs))
+            done = term or trunc
+        assert info["is_success"], (name, kick, info.get("failure"))
+
+
+def test_evaluate_cli_runs_a_shipped_policy_by_name(tmp_path):
+    from train.evaluate import main as evaluate_main
+    from train.policies import names
+
+    assert evaluate_main([names()[0], "--episodes", "1", "--out", str(tmp_path)]) == 0
+    s = json.loads((tmp_path / "evaluation.json").read_text())
+    assert s["episodes"] == 1 and s["success_rate"] == 1.0

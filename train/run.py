@@ -261,18 +261,26 @@ def evaluation_file(run_dir: Path, start_kick=None) -> Path:
 
 
 def evaluate_run(run_dir: Path, episodes: int = 20, video: bool = False, seed_base: int = EVAL_SEED_BASE + 500_000,
-                 start_kick: tuple[float, float] | None = None) -> dict:
+                 start_kick: tuple[float, float] | None = None, out_dir: Path | None = None) -> dict:
     """Evaluate a saved run on fresh seeds; writes evaluation.json (evaluation_kicked.json with
-    ``start_kick``, see :func:`train.policy_eval.run_episodes`) and a video on request into the run."""
+    ``start_kick``, see :func:`train.policy_eval.run_episodes`) and a video on request into the run
+    (into ``out_dir`` when given, e.g. for a shipped policy, :mod:`train.policies`)."""
     model, vecnorm, cfg = load_run(run_dir)
+    dest = _out_dir(run_dir, out_dir)
     seeds = [seed_base + i for i in range(episodes)]
     eps = run_episodes(sb3_policy(model, vecnorm), cfg["env_id"], seeds, cfg.get("env_kwargs", {}),
-                       video_path=(Path(run_dir) / "rollout.mp4") if video else None, start_kick=start_kick)
+                       video_path=(dest / "rollout.mp4") if video else None, start_kick=start_kick)
     summary = summarize(eps)
     summary.update({"run": str(run_dir), "algo": cfg["algo"], "env_id": cfg["env_id"], "seeds": seeds,
                     "start_kick": list(start_kick) if start_kick else None})
-    _write_json(evaluation_file(run_dir, start_kick), summary)
+    _write_json(evaluation_file(dest, start_kick), summary)
     return summary
+
+
+def _out_dir(run_dir: Path, out_dir: Path | None) -> Path:
+    dest = Path(run_dir if out_dir is None else out_dir)
+    dest.mkdir(parents=True, exist_ok=True)
+    return dest
 
 
 def suite_evaluation_file(run_dir: Path, suite: "str | Path") -> Path:
@@ -282,12 +290,13 @@ def suite_evaluation_file(run_dir: Path, suite: "str | Path") -> Path:
     return Path(run_dir) / f"evaluation_suite_{name}.json"
 
 
-def evaluate_run_on_suite(run_dir: Path, suite: "str | Path", n: int | None = None, progress: bool = True) -> dict:
+def evaluate_run_on_suite(run_dir: Path, suite: "str | Path", n: int | None = None, progress: bool = True,
+                          out_dir: Path | None = None) -> dict:
     """A saved run on a suite (``train``, ``test``, ``ood``, a folder of YAML files or one file):
     one episode per task, in EvaCrawl-v0 for a run trained there, else in the run's own env id
     with ``scenario=`` each task (:func:`eva_gym.suites.evaluate`). Writes
     :func:`suite_evaluation_file` and returns its content: the success rate per level, per
-    failure class, the median final errors, and every episode."""
+    failure class, the median final errors, and every episode (into ``out_dir`` when given)."""
     from collections import Counter
 
     from eva_gym.suites import evaluate, load_suite
@@ -303,7 +312,7 @@ def evaluate_run_on_suite(run_dir: Path, suite: "str | Path", n: int | None = No
                "final_position_error_m_median": float(np.median([e["final_position_error_m"] for e in eps])),
                "final_yaw_error_rad_median": float(np.median([e["final_yaw_error_rad"] for e in eps])),
                "episodes": eps}
-    _write_json(suite_evaluation_file(run_dir, suite), summary)
+    _write_json(suite_evaluation_file(_out_dir(run_dir, out_dir), suite), summary)
     return summary
 
 
