@@ -395,7 +395,9 @@ def test_evaluate_cli_refuses_bad_input(tmp_path, capsys, monkeypatch):
     for argv, says in (([str(tmp_path)], "config.yml"), ([run_dir, "--episodes", "0"], "--episodes"),
                        ([run_dir, "--start-kick", "0.1"], "--start-kick"),
                        ([run_dir, "--start-kick", "-1", "1"], "--start-kick"),
-                       ([run_dir, "--start-kick", "nan", "1"], "--start-kick"), ([], "RUN_DIR")):
+                       ([run_dir, "--start-kick", "nan", "1"], "--start-kick"), ([], "RUN_DIR"),
+                       ([run_dir, "--out", str(tmp_path / "run" / "config.yml")], "--out"),
+                       (["ppo_bc-NoSuchEnv-v0"], "shipped policy")):
         refused(capsys, evaluate.main, evaluate.PROG, argv, says)
     assert snapshot(tmp_path) == before
 

@@ -46,6 +46,8 @@ def parse_args(argv=None):
         p.error("--suite: not with --video or --start-kick (one episode per task, unperturbed)")
     if args.start_kick is not None and len(args.start_kick) not in (0, 2):
         p.error(f"--start-kick: expected nothing or two finite numbers >= 0 (V m/s, W rad/s), got {args.start_kick}")
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        p.error(f"--out {args.out}: exists and is not a folder")
     from train.policies import SHIPPED_DIR, names, resolve_run
 
     try:

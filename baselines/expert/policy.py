@@ -20,6 +20,9 @@ The expert is tracker-agnostic: with the paper's controllers as the env's tracke
 (``baselines.expert.rollout.paper_tracker()``, eq37 on the free hands) it runs as it is, with the
 settings of ``baselines.expert.rollout.PAPER_TRACKER_EXPERT`` (``rollout(..., paper_controllers=True)``).
 
+Time: the plan is followed at the env's time, or, with :attr:`ExpertParams.clock`, at a plan time
+of its own that waits for a due grasp and for a lagging torso (:meth:`PlanExpert.plan_time`).
+
 Drift handling (:meth:`PlanExpert.replan`, on drift beyond ``replan_threshold_m``):
 
 - with a ``replanner`` (:class:`baselines.expert.replanning.PlannerReplanner`), the planner re-solves the
@@ -116,8 +119,8 @@ class ExpertParams:
     --per-level 10 --expert clock=true replan=false grip_governor_fraction=0.8 clock_catchup=1.6
     clock_slow_m=0.05 clock_stop_m=0.12 [--yaw-hold]``), the first 30 test tasks reach the goal on
     12/30 (the default expert: 12/30), and with the servo tracker's single-support yaw hold
-    (``--yaw-hold``) on 17/30; but multi_rail (seeds 1000..1019) falls from 0.90 to 3/10 (clock
-    alone) and 2/20 (with the hold), along_rail 19/20 with the hold. What the clock cannot mend
+    (``--yaw-hold``) on 17/30; but multi_rail falls from 0.90 (seeds 1000..1019) to 3/10 (clock
+    alone, seeds 1000..1009) and 2/20 (with the hold, 1000..1019), along_rail 19/20 with the hold. What the clock cannot mend
     is the torso's yaw in single support: one held point leaves it free, it drifts 0.1-0.2 rad
     while the clock waits, and that turns the planned point (on the box's edge) out of the box.
     results/family/README.md has the measured tries."""
