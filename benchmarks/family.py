@@ -156,27 +156,21 @@ PROG = "python -m benchmarks.family"
 
 
 def _expert_overrides(p, items) -> dict:
-    """``NAME=VALUE`` pairs as ExpertParams overrides (values parsed as JSON: true, 0.05; else a
-    string); an unknown field or a bad value is a usage error naming it."""
+    """``NAME=VALUE`` pairs as ExpertParams overrides (YAML values: true, 0.05, yaw); an unknown
+    field or a bad value is a usage error naming it."""
     import dataclasses
-    import json
 
     from baselines.expert.policy import ExpertParams
+    from train.config import ConfigError, parse_override, parse_pairs
 
-    fields = {f.name for f in dataclasses.fields(ExpertParams)}
-    out = {}
-    for item in items:
-        name, sep, raw = item.partition("=")
-        if not sep or name not in fields:
-            p.error(f"--expert {item!r}: expected NAME=VALUE with NAME one of ExpertParams' fields ({', '.join(sorted(fields))})")
-        try:
-            out[name] = json.loads(raw)
-        except json.JSONDecodeError:
-            out[name] = raw
+    fields = sorted(f.name for f in dataclasses.fields(ExpertParams))
     try:
+        pairs = parse_pairs(items, "--expert", "NAME=VALUE", "clock=true", fields,
+                            lambda k: f"{k!r}: expected NAME=VALUE with NAME one of ExpertParams' fields ({', '.join(fields)})")
+        out = dict(parse_override(f"{k}={v}", "--expert") for k, v in pairs.items())
         ExpertParams(**out).check()
-    except ValueError as e:
-        p.error(f"--expert: {e}")
+    except (ConfigError, ValueError) as e:
+        p.error(str(e) if str(e).startswith("--expert") else f"--expert: {e}")
     return out
 
 

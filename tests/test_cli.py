@@ -435,6 +435,6 @@ def test_family_benchmark_cli_refuses_bad_input(capsys):
     for argv, says in ((["--per-level", "0"], "--per-level"), (["--costs", "nope"], "--costs"),
                        (["--final-hold", "-1"], "final_hold_min_s"), (["--per-level", "x"], "--per-level"),
                        (["--expert", "nope=1"], "NAME one of ExpertParams' fields"),
-                       (["--expert", "clock"], "--expert 'clock'"),
+                       (["--expert", "clock"], "--expert: expected NAME=VALUE (e.g. clock=true), got 'clock'"),
                        (["--expert", "clock_slow_m=x", "clock=true"], "--expert")):
         refused(capsys, fam.main, fam.PROG, argv, says)

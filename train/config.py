@@ -112,15 +112,16 @@ def hyperparams_path(algo: str) -> Path:
     return Path(str(resources.files("train") / "hyperparams" / f"{algo}.yml"))
 
 
-def parse_override(item: str) -> tuple[str, Any]:
-    """``key=value`` with a YAML value (``batch_size=64``, ``normalize=false``, ``ent_coef=auto``)."""
+def parse_override(item: str, flag: str = "--hyperparams") -> tuple[str, Any]:
+    """``key=value`` with a YAML value (``batch_size=64``, ``normalize=false``, ``ent_coef=auto``);
+    ``flag``: the command-line option a refusal names."""
     if "=" not in item:
-        raise ConfigError(f"--hyperparams {item!r}: expected key=value")
+        raise ConfigError(f"{flag} {item!r}: expected key=value")
     key, raw = item.split("=", 1)
     try:
         value = yaml.safe_load(raw)
     except yaml.YAMLError as e:
-        raise ConfigError(f"--hyperparams {key}: cannot parse {raw!r} ({e})") from None
+        raise ConfigError(f"{flag} {key}: cannot parse {raw!r} ({e})") from None
     if isinstance(value, str) and _float(value) is not None:  # YAML 1.1 reads 1e-3 as a string
         value = _float(value)
     return key.strip(), value

@@ -48,13 +48,13 @@ def parse_args(argv=None):
         p.error(f"--start-kick: expected nothing or two finite numbers >= 0 (V m/s, W rad/s), got {args.start_kick}")
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         p.error(f"--out {args.out}: exists and is not a folder")
-    from train.policies import SHIPPED_DIR, names, resolve_run
+    from train.policies import SHIPPED_DIR, resolve_run
 
     try:
         args.run_dir = resolve_run(args.run_dir)
     except ValueError as e:
         p.error(f"RUN_DIR: {e}")
-    if args.out is None and args.run_dir.parent == SHIPPED_DIR and args.run_dir.name in names():
+    if args.out is None and args.run_dir.resolve().parent == SHIPPED_DIR:
         args.out = Path("eval") / args.run_dir.name  # the installed package is not written into
     return args
 
