@@ -62,6 +62,8 @@ _DIVERGED_STATE = 1e6
 """A |qvel| (m/s or rad/s) or |qpos| (m) beyond this is physics gone wrong, not a motion."""
 _MAX_IMAGE_PX = {"width": 1280, "height": 960}
 """The scene's offscreen buffer (eva_gym.scene.build_spec), px."""
+HAND_YAW_RANGE_RAD = math.pi / 2
+"""Action entries 8 and 9 (``hand_yaw=True``) scale to a relative yaw of +/- this, rad."""
 _NO_TARGET = np.zeros((0, 3))  # kernels.clip_action without hand targets (joint_torque mode)
 
 
@@ -99,6 +101,20 @@ class EvaHandrailEnv(gym.Env):
     | 3   | left grasp command                       | > 0: close / hold; <= 0: open                  |
     | 4-6 | right grasp-site target, torso frame     | ``p_bar_right + epsilon * a``, m               |
     | 7   | right grasp command                      | > 0: close / hold; <= 0: open                  |
+    | 8   | left relative yaw (``hand_yaw=True`` only) | ``psi = HAND_YAW_RANGE_RAD * a``, rad          |
+    | 9   | right relative yaw (``hand_yaw=True`` only) | the same                                     |
+
+    With ``hand_yaw=True`` (``Box(-1, 1, (10,))``) entries 8 and 9 command each hand's *relative
+    yaw* psi, its rotation about the gripper axis against the torso
+    (:func:`eva_gym.trackers.relative_yaw`), within ``HAND_YAW_RANGE_RAD`` (pi/2). The tracker
+    steers it while that hand holds a rail and the other does not (single support), and ignores
+    it otherwise: with one hand held, a position target fixes where the torso is against the hand
+    but not its yaw about it, and this is what turns it (the torso's yaw against the hand is
+    ``-psi``). Without it (the default, 8 entries) the yaw about a single grip is left free. The
+    tracker must take the command (``command_yaw(psi)``, as :class:`JointServoTracker` does).
+    Measured 2026-12-21: the planner's expert on the first 30 ``test`` tasks of the family
+    reaches the goal on 12 of 30 without it and on 27 of 30 with it (with its own planner and
+    clock settings, :data:`baselines.expert.rollout.HAND_YAW_EXPERT`; results/family/README.md).
 
     ``p_bar`` and ``epsilon`` are ``RobotInfo.p_bar_B`` and ``workspace_half_extent_m``
     (robot.xml). A tracker follows the targets at the physics rate (default
@@ -202,6 +218,7 @@ class EvaHandrailEnv(gym.Env):
     | ``control_mode`` | ``"hand_target"`` | or ``"joint_torque"`` |
     | ``frame_skip`` | 20 | physics steps (1 ms) per env step |
     | ``tracker`` | ``JointServoTracker()`` | a :class:`HandTracker` (hand_target mode only) |
+    | ``hand_yaw`` | False | two more action entries, the hands' relative yaw (hand_target mode, a tracker with ``command_yaw``) |
     | ``progress_weight`` ... ``failure_weight`` | see :class:`RewardWeights` | reward weights (``collision_weight`` per N s) |
     | ``reset_noise_scale`` | 0 (0.15 for reach) | uniform +/- noise on the free arms' joints, rad (0 to 0.5); redrawn until free hands start > 2 capture distances from a rail |
     | ``goal_noise_m`` | 0 | uniform +/- noise on the goal's x and y, m (range 0 to 0.3) |
@@ -223,6 +240,8 @@ class EvaHandrailEnv(gym.Env):
       ``height`` and ``camera_name`` are checked at construction; rails and the surface are mocap
       bodies of the scene (the same physics). The task family is ``EvaCrawl-v0``
       (:class:`eva_gym.crawl.EvaCrawlEnv`: a task per reset, the goal and a rail map observed).
+      2026-12-21: the optional ``hand_yaw=True`` (off by default: the ids' spaces are unchanged)
+      adds the hands' relative-yaw commands as action entries 8 and 9.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
@@ -235,6 +254,7 @@ class EvaHandrailEnv(gym.Env):
         control_mode: str = "hand_target",
         frame_skip: int = 20,
         tracker: HandTracker | None = None,
+        hand_yaw: bool = False,
         progress_weight: float | None = None,
         distance_weight: float | None = None,
         contact_force_weight: float | None = None,
@@ -274,6 +294,13 @@ class EvaHandrailEnv(gym.Env):
                             ("reset_noise_scale", 0.0 if reset_noise_scale is None else reset_noise_scale, 0.5)):
             if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not 0 <= v <= hi:
                 raise ValueError(f"{name}: expected a number in [0, {hi}], got {v!r}")
+        if not isinstance(hand_yaw, (bool, np.bool_)):
+            raise ValueError(f"hand_yaw: expected true or false, got {hand_yaw!r}")
+        if hand_yaw and control_mode != "hand_target":
+            raise ValueError("hand_yaw: only with control_mode='hand_target' (joint torques command the wrist yaw directly)")
+        if hand_yaw and tracker is not None and not callable(getattr(tracker, "command_yaw", None)):
+            raise ValueError(f"hand_yaw: the tracker ({type(tracker).__name__}) has no command_yaw(psi_rad); "
+                             "use JointServoTracker or add the method")
         if tracker is not None:
             if control_mode != "hand_target":
                 raise ValueError("tracker: only used with control_mode='hand_target'")
@@ -338,11 +365,14 @@ class EvaHandrailEnv(gym.Env):
         self._reach_m = self._arm_reach_m()
 
         self.tracker: HandTracker | None = None
+        self.hand_yaw = bool(hand_yaw)
+        """Whether actions 8 and 9 command the hands' relative yaw (``hand_yaw=True``)."""
+        self._psi_cmd = np.zeros(2)
         if control_mode == "hand_target":
             self.tracker = JointServoTracker() if tracker is None else tracker
             if not self.tracker.per_physics_step and hasattr(self.tracker, "configure_model"):
                 self.tracker.configure_model(m, r)
-            self.action_space = spaces.Box(-1.0, 1.0, (8,), np.float32)
+            self.action_space = spaces.Box(-1.0, 1.0, (10,) if hand_yaw else (8,), np.float32)
         else:
             self.action_space = spaces.Box(-1.0, 1.0, (16,), np.float32)
         if self.tracker is None or self.tracker.per_physics_step:
@@ -558,6 +588,9 @@ class EvaHandrailEnv(gym.Env):
 
         self.contact_impulse_Ns = 0.0
         self.window_impulse_Ns = 0.0
+        if self.hand_yaw:
+            self._psi_cmd[0], self._psi_cmd[1] = HAND_YAW_RANGE_RAD * a[8], HAND_YAW_RANGE_RAD * a[9]
+            self.tracker.command_yaw(self._psi_cmd)
         if self.control_mode == "joint_torque":
             tau = np.array(a[:14]) * self._torque_scale
             for _ in range(self.frame_skip):

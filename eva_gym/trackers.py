@@ -10,7 +10,10 @@ at the physics rate. Anything with this shape plugs in (see :class:`HandTracker`
         def __call__(self, model, data, p_target_B, latched):
             return tau_Nm                 # (14,): left arm then right arm, shoulder to wrist
 
-and ``gymnasium.make("EvaHandrail-v0", tracker=MyTracker())``. ``eva_gym`` never imports the
+and ``gymnasium.make("EvaHandrail-v0", tracker=MyTracker())``. A tracker that also has
+``command_yaw(psi_rad)`` (shape (2,), rad: each hand's relative yaw while it holds alone,
+:func:`relative_yaw`) runs in an env made with ``hand_yaw=True``, which calls it every step
+before the tracker. ``eva_gym`` never imports the
 paper's controllers (``baselines.control``); they implement this protocol.
 
 Two ways to run:
@@ -35,6 +38,15 @@ import numpy as np
 from eva_gym import kernels
 from eva_gym.robot import TORSO_BODY, RobotInfo, arm_first_joint, grasp_site, hand_body
 from eva_gym.scenario import HANDS
+
+
+def relative_yaw(R_torso: np.ndarray, R_hand: np.ndarray) -> float:
+    """A hand's *relative yaw* psi (rad): the twist about z of ``R_torso^T R_hand``, the hand's
+    rotation about its gripper axis against the torso (``2 atan2(q_z, q_w)`` of that rotation's
+    quaternion). The one definition of the angle that the yaw hold and the ``hand_yaw`` action
+    (:class:`eva_gym.env.EvaHandrailEnv`) steer."""
+    Rr = np.asarray(R_torso, float).T @ np.asarray(R_hand, float)
+    return math.atan2(Rr[1, 0] - Rr[0, 1], Rr[0, 0] + Rr[1, 1])
 
 
 @runtime_checkable
@@ -91,7 +103,7 @@ class JointServoTracker:
     The hold is bounded by physics: only the wrist-yaw joint (12 N m) carries a moment about the
     gripper axis, and its servo reaches that torque at ``saturation_rad`` of error, hence the
     ``max_yaw_error_rad`` default. A scripted push through one held hand yaws the torso about 4x
-    less with the hold (0.045 vs 0.168 rad, tests/test_env.py). It is off by default: the
+    less with the hold (0.036 vs 0.167 rad with the default yaw_damping_s, 0.044 without; tests/test_env.py). It is off by default: the
     planner's crawls assume point contacts (no moment at a hand), so a planned single-support yaw
     change is what the free rotation gives; held, it became a yaw error at the next latch, taken
     out by two welded hands (slips on multi_rail; on along_rail 19 of 20 seeds ended 3.6 to
@@ -100,6 +112,18 @@ class JointServoTracker:
     and grip governor) to 0.00 / 0.65 with the hold, and to 0.90 /
     0.95 with the expert re-tuned for it on seeds 0..9: no net gain for a change of the default
     env's dynamics.
+
+    *Commanded yaw* (the env's ``hand_yaw=True`` action, :meth:`command_yaw`): a hand that holds
+    a rail while the other does not steers its ``psi`` to the commanded value instead (weight
+    ``yaw_command_weight_m``), whatever ``hold_yaw_weight_m`` is; in double support and on a free
+    hand the command is ignored. This is how a policy, or the planner's expert, turns the torso in
+    single support: the torso's yaw against the held hand is ``-psi`` (the gripper axis parallel
+    to the torso's z), so the planned yaw is the command ``relative_yaw(R_planned, R_hand)``.
+
+    Both the hold and the command add ``yaw_damping_s`` times psi's rate (from the last call) to
+    the angle error: one held hand carries at most the wrist-yaw torque about its axis, and the
+    torso's yaw inertia on that saturated servo overshoots a step by 0.1-0.2 rad without it
+    (measured on along_rail's last grasp, 2026-12-21).
 
     Gains are per joint ``kp = torque_limit / saturation_rad`` and ``kd = damping_s * kp``, so
     every joint saturates at the same angle error. robot.xml integrates with RK4 (explicit): a
@@ -113,13 +137,15 @@ class JointServoTracker:
     def __init__(self, saturation_rad: float = 0.1, damping_s: float = 0.1, ik_damping_m: float = 0.05,
                  null_gain: float = 0.5, max_error_m: float = 0.25, tilt_weight_m: float = 1.0,
                  hold_yaw_weight_m: float = 0.0, max_yaw_error_rad: float = 0.1,
-                 hold_yaw_double_support: bool = False):
+                 hold_yaw_double_support: bool = False, yaw_command_weight_m: float = 1.0,
+                 yaw_damping_s: float = 0.1):
         for name, v in (("saturation_rad", saturation_rad), ("damping_s", damping_s),
                         ("ik_damping_m", ik_damping_m), ("max_error_m", max_error_m),
                         ("tilt_weight_m", tilt_weight_m), ("max_yaw_error_rad", max_yaw_error_rad)):
             if not np.isfinite(v) or v <= 0:
                 raise ValueError(f"JointServoTracker.{name}: must be a finite number > 0, got {v!r}")
-        for name, v in (("null_gain", null_gain), ("hold_yaw_weight_m", hold_yaw_weight_m)):
+        for name, v in (("null_gain", null_gain), ("hold_yaw_weight_m", hold_yaw_weight_m),
+                        ("yaw_command_weight_m", yaw_command_weight_m), ("yaw_damping_s", yaw_damping_s)):
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"JointServoTracker.{name}: must be a finite number >= 0, got {v!r}")
         self.saturation_rad = float(saturation_rad)
@@ -131,6 +157,9 @@ class JointServoTracker:
         self.hold_yaw_weight_m = float(hold_yaw_weight_m)
         self.max_yaw_error_rad = float(max_yaw_error_rad)
         self.hold_yaw_double_support = bool(hold_yaw_double_support)
+        self.yaw_command_weight_m = float(yaw_command_weight_m)
+        self.yaw_damping_s = float(yaw_damping_s)
+        self._yaw_cmd = [math.nan, math.nan]
         self._model_id: int | None = None
 
     def servo_gains(self, robot: RobotInfo) -> tuple[np.ndarray, np.ndarray]:
@@ -186,7 +215,10 @@ class JointServoTracker:
         self._w[:, 3:] = self.tilt_weight_m
         self._e[:, 5] = 0.0
         self._yaw_hold = [0.0, 0.0]  # psi held per hand (valid while _yaw_on)
-        self._yaw_on = [False, False]  # whether the hand's yaw is held
+        self._yaw_on = [False, False]  # whether the hand's yaw is held (or commanded)
+        self._psi_prev = [math.nan, math.nan]  # psi and time at the last call while on (the damping's rate)
+        self._t_prev = [0.0, 0.0]
+        self._yaw_cmd = [math.nan, math.nan]
         self._views = kernels.DataViews()
 
     def _make_views(self, data) -> tuple:
@@ -200,7 +232,8 @@ class JointServoTracker:
         is set here first when the yaw hold is on.
         """
         R, sites, p, hand_xmat, xaxis, xanchor, q = self._views.of(data, self._make_views)
-        if self.hold_yaw_weight_m > 0.0:
+        if self.hold_yaw_weight_m > 0.0 or self._yaw_on[0] or self._yaw_on[1] or self._yaw_cmd[0] == self._yaw_cmd[0] \
+                or self._yaw_cmd[1] == self._yaw_cmd[1]:  # (x == x: not NaN)
             self._yaw_task(data, R, latched)
         out = np.empty(14)
         kernels.dls_ik(self._e, R, sites, p, hand_xmat, xaxis, xanchor, self._j0[0], self._j0[1], self._w,
@@ -208,32 +241,48 @@ class JointServoTracker:
                        self.tilt_weight_m, self.null_gain, out)
         return out
 
+    def command_yaw(self, psi_rad) -> None:
+        """The relative yaw (rad, (2,): left, right) each hand should have while it holds a rail
+        alone, from the next call on (NaN: no command for that hand; the env's ``hand_yaw`` action
+        sets it every step). Kept until changed; :meth:`reset` clears it."""
+        a, b = float(psi_rad[0]), float(psi_rad[1])
+        self._yaw_cmd = [a, b]
+
     def relative_yaw(self, data) -> np.ndarray:
         """Each hand's rotation about its gripper axis relative to the torso (2,), rad (left, right)."""
         return np.array(self._psi(data, data.xmat[self._torso].reshape(3, 3)))
 
     def _psi(self, data, R) -> list[float]:
-        # the twist about z of R_rel = R^T R_hand: atan2(R_rel[1,0] - R_rel[0,1], R_rel[0,0] + R_rel[1,1])
-        # (= 2 atan2(q_z, q_w) of its quaternion), from the hand's x and y axes in the torso frame
-        xy = (R.T @ data.xmat[self._hand_body].reshape(2, 3, 3)[:, :, :2]).tolist()
-        return [math.atan2(h[1][0] - h[0][1], h[0][0] + h[1][1]) for h in xy]
+        return [relative_yaw(R, data.xmat[b].reshape(3, 3)) for b in self._hand_body]
 
     def _yaw_task(self, data, R, latched) -> None:
-        """Row 5 of ``e`` and of the task weights: hold the relative yaw of a hand in single support."""
+        """Row 5 of ``e`` and of the task weights: hold (or steer to its command) the relative yaw
+        of a hand in single support."""
         l0, l1 = bool(latched[0]), bool(latched[1])
         both = self.hold_yaw_double_support
-        hold = (l0 and (both or not l1), l1 and (both or not l0))
-        if not (hold[0] or hold[1] or self._yaw_on[0] or self._yaw_on[1]):
+        cmd = self._yaw_cmd
+        single = (l0 and not l1, l1 and not l0)
+        on = tuple(single[i] and cmd[i] == cmd[i]
+                   or self.hold_yaw_weight_m > 0.0 and bool(latched[i]) and (both or single[i]) for i in range(2))
+        if not (on[0] or on[1] or self._yaw_on[0] or self._yaw_on[1]):
             return  # the common case off single support: nothing held, nothing to undo
-        psi = self._psi(data, R) if (hold[0] or hold[1]) else (0.0, 0.0)
-        w, lim, e = self.hold_yaw_weight_m, self.max_yaw_error_rad, self._e
+        psi = self._psi(data, R) if (on[0] or on[1]) else (0.0, 0.0)
+        lim, e, t = self.max_yaw_error_rad, self._e, float(data.time)
         for i in range(2):
-            if hold[i]:
+            if on[i]:
+                commanded = single[i] and cmd[i] == cmd[i]
                 if not self._yaw_on[i]:  # single support begins: hold the yaw it has now
                     self._yaw_hold[i] = psi[i]
-                    self._w[i, 5] = w
                     self._yaw_on[i] = True
-                d = (self._yaw_hold[i] - psi[i] + math.pi) % (2.0 * math.pi) - math.pi
+                    self._psi_prev[i] = math.nan
+                w = self.yaw_command_weight_m if commanded else self.hold_yaw_weight_m
+                self._w[i, 5] = w
+                target = cmd[i] if commanded else self._yaw_hold[i]
+                d = (target - psi[i] + math.pi) % (2.0 * math.pi) - math.pi
+                if self.yaw_damping_s > 0.0 and self._psi_prev[i] == self._psi_prev[i] and t > self._t_prev[i]:
+                    rate = ((psi[i] - self._psi_prev[i] + math.pi) % (2.0 * math.pi) - math.pi) / (t - self._t_prev[i])
+                    d -= self.yaw_damping_s * rate
+                self._psi_prev[i], self._t_prev[i] = psi[i], t
                 e[i, 5] = w * (lim if d > lim else (-lim if d < -lim else d))
             elif self._yaw_on[i]:
                 self._w[i, 5] = self.tilt_weight_m

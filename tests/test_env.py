@@ -13,7 +13,8 @@ from eva_gym.env import FAILURES, OBS_DIM, EvaHandrailEnv
 from eva_gym.latch import nearest_graspable
 from eva_gym.rewards import REWARD_TERMS
 from eva_gym.scenario import Pose, ScenarioError, load_scenario
-from eva_gym.trackers import CartesianImpedanceTracker, HandTracker, JointServoTracker
+from eva_gym.env import HAND_YAW_RANGE_RAD
+from eva_gym.trackers import CartesianImpedanceTracker, HandTracker, JointServoTracker, relative_yaw
 
 IDS = ("EvaHandrail-v0", "EvaMultiHandrail-v0", "EvaReach-v0")
 MODES = ("hand_target", "joint_torque")
@@ -23,7 +24,7 @@ def _hold_action(env, grasp=1.0):
     """Zero targets (the nominal grasp points) or zero torques, both grasp commands = ``grasp``."""
     n = env.action_space.shape[0]
     a = np.zeros(n, np.float32)
-    a[[3, 7] if n == 8 else [14, 15]] = grasp
+    a[[3, 7] if n in (8, 10) else [14, 15]] = grasp
     return a
 
 
@@ -462,7 +463,7 @@ def test_yaw_hold_in_single_support():
     assert d_free[0] > 0.1 and d_held[0] > 0.1
     # the welded hand does not turn in the world: the torso's yaw is minus the hand's relative yaw
     assert abs(dpsi_free + free[-1]) < 2e-3 and abs(dpsi_held + held[-1]) < 2e-3
-    # measured: free 0.168 rad peak, 0.147 at the end; held 0.045 peak (a 12 N m wrist-yaw joint
+    # measured: free 0.168 rad peak, 0.147 at the end; held 0.036 peak (0.044 with yaw_damping_s=0) (a 12 N m wrist-yaw joint
     # and the servo's stiffness bound the hold, so not zero)
     assert np.abs(free).max() > 0.12
     assert np.abs(held).max() < 0.35 * np.abs(free).max()
@@ -714,3 +715,97 @@ def test_unreachable_goal_is_refused_with_the_planners_test():
     far = load_scenario("along_rail").replace(goal={"position": [10.0, 0.0], "rpy": [0, 0, 0]})
     with pytest.raises(ScenarioError, match="goal: unreachable.*Eq. 13 box"):
         gym.make("EvaHandrail-v0", scenario=far)
+
+
+# ----------------------------------------------------------------------------- hand_yaw action
+def _torso_yaw(u) -> float:
+    R = u.data.xmat[u.torso_body_id].reshape(3, 3)
+    return float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+def _single_support_yaw_command(dpsi: float, steps: int = 150):
+    """Left hand lets go, the right holds, the right hand's relative yaw is commanded to its value
+    at the release plus ``dpsi``: (torso yaw change, the right hand's psi minus its command) at the
+    end, and the largest torso yaw change on the way."""
+    env = gym.make("EvaHandrail-v0", hand_yaw=True)
+    u = env.unwrapped
+    env.reset(seed=0)
+    a = _hold_action(u)
+    a[3] = -1.0
+    psi0 = u.tracker.relative_yaw(u.data)[1]
+    y0 = _torso_yaw(u)
+    a[9] = (psi0 + dpsi) / HAND_YAW_RANGE_RAD
+    peak = 0.0
+    for _ in range(steps):
+        _, _, term, _, info = env.step(a)
+        assert not term, info["failure"]
+        assert info["latched"]["right"]["held"] and not info["latched"]["left"]["held"]
+        peak = max(peak, abs(_torso_yaw(u) - y0))
+    return _torso_yaw(u) - y0, u.tracker.relative_yaw(u.data)[1] - (psi0 + dpsi), peak
+
+
+def test_hand_yaw_turns_the_torso_about_a_single_grip():
+    env = gym.make("EvaHandrail-v0", hand_yaw=True)
+    assert env.action_space.shape == (10,)
+    # the command held at its start value: the torso stays put; 0.15 rad more: within 3 s it has
+    # turned by -0.15 (measured: 0.19 at the peak, 1.5 s, then -0.149 at 3 s, psi 0.7 mrad off)
+    dyaw0, err0, peak0 = _single_support_yaw_command(0.0)
+    dyaw, err, peak = _single_support_yaw_command(0.15)
+    assert peak0 < 0.01 and abs(err0) < 0.01
+    assert abs(err) < 0.01, err  # the psi reached its command
+    assert dyaw == pytest.approx(-0.15, abs=0.01)  # the welded hand does not turn: the torso does
+    assert peak < 0.15 + 0.06
+    dyaw_n, err_n, _ = _single_support_yaw_command(-0.15)
+    assert dyaw_n == pytest.approx(0.15, abs=0.01) and abs(err_n) < 0.01
+
+
+def test_hand_yaw_ignored_in_double_support_and_validated():
+    def run(hand_yaw):
+        env = gym.make("EvaHandrail-v0", hand_yaw=hand_yaw)
+        env.reset(seed=0)
+        a = _hold_action(env.unwrapped)
+        rng = np.random.default_rng(0)
+        out = []
+        for k in range(30):
+            a[0] = a[4] = -0.5 * min(1.0, k / 15)
+            if hand_yaw:
+                a[8:10] = rng.uniform(-1, 1, 2)  # ignored: both hands hold
+            out.append(env.step(a)[0])
+        return np.array(out)
+    assert np.array_equal(run(False), run(True))
+    # the angle the command means: relative_yaw of the torso and hand rotations
+    env = gym.make("EvaHandrail-v0", hand_yaw=True)
+    u = env.unwrapped
+    env.reset(seed=0)
+    R = u.data.xmat[u.torso_body_id].reshape(3, 3)
+    Rh = u.data.xmat[u.model.body("right_link7").id].reshape(3, 3)
+    assert relative_yaw(R, Rh) == pytest.approx(u.tracker.relative_yaw(u.data)[1])
+    Rz = np.array([[np.cos(0.3), -np.sin(0.3), 0], [np.sin(0.3), np.cos(0.3), 0], [0, 0, 1]])
+    assert relative_yaw(R, Rh @ Rz) == pytest.approx(relative_yaw(R, Rh) + 0.3)
+    # bad input, before any physics
+    with pytest.raises(ValueError, match="hand_yaw"):
+        gym.make("EvaHandrail-v0", hand_yaw=True, control_mode="joint_torque")
+    with pytest.raises(ValueError, match="hand_yaw.*command_yaw"):
+        gym.make("EvaHandrail-v0", hand_yaw=True, tracker=CartesianImpedanceTracker())
+    with pytest.raises(ValueError, match="hand_yaw: expected true or false"):
+        gym.make("EvaHandrail-v0", hand_yaw="yes")
+    with pytest.raises(ValueError, match=r"shape \(10,\)"):
+        env.step(np.zeros(8))
+    a = _hold_action(u)
+    a[8] = np.nan
+    with pytest.raises(ValueError, match=r"index \[8\]"):
+        env.step(a)
+    for kw in ({"yaw_command_weight_m": -1.0}, {"yaw_damping_s": float("nan")}):
+        with pytest.raises(ValueError, match=next(iter(kw))):
+            JointServoTracker(**kw)
+
+
+def test_hand_yaw_env_passes_the_checkers():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make("EvaHandrail-v0", hand_yaw=True)
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped, warn=True)
+    crawl = gym.make("EvaCrawl-v0", hand_yaw=True)
+    assert crawl.action_space.shape == (10,)
