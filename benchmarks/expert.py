@@ -18,6 +18,9 @@ Starts are perturbed with baselines.expert.perturb.StartKick (random torso twist
 quick: 5 seeds, no push study; full: 20 seeds (1000..1019) and the push study. The one expert set
 (baselines.expert.rollout.DEFAULT_EXPERT) was chosen on these seeds: they are no longer held out.
 expert_failure_classes: per task, how many seeds failed of each baselines.expert.rollout.failure_class.
+expert_success_rate_hand_yaw (and expert_failure_classes_hand_yaw): the same seeds with the hand-yaw
+expert (the env's ``hand_yaw=True``: the planned yaw commanded in single support; planned with
+baselines.expert.rollout.planner_parameters(hand_yaw=True), settings HAND_YAW_EXPERT).
 
     python -m benchmarks.expert [--full] [--scenario FILE.yaml ...] [--seeds N]
 
@@ -45,10 +48,11 @@ that replaced them (baselines.expert.rollout.DEFAULT_EXPERT) was chosen on 1000.
 0..19), so these seeds are no longer held out for it."""
 
 
-def _rate(env_id, scenario, seeds, wrappers, planner_replan=False, paper_controllers=False, **kw):
-    params = expert_params(scenario, paper_controllers, **kw)
+def _rate(env_id, scenario, seeds, wrappers, planner_replan=False, paper_controllers=False, hand_yaw=False, **kw):
+    params = expert_params(scenario, paper_controllers, hand_yaw, **kw)
     ms = [rollout(env_id, s, scenario=scenario, wrappers=wrappers, params=params,
-                  planner_replan=planner_replan, paper_controllers=paper_controllers).metrics
+                  planner_replan=planner_replan, paper_controllers=paper_controllers,
+                  env_kwargs={"hand_yaw": True} if hand_yaw else None).metrics
           for s in seeds]
     return ms, float(np.mean([m["success"] for m in ms]))
 
@@ -67,7 +71,8 @@ def run(quick: bool, scenario_files=(), n_seeds: int | None = None) -> dict:
     seeds = range(SEED0, SEED0 + (n_seeds or (5 if quick else 20)))
     out = {k: {} for k in ("expert_success_rate", "expert_final_error_m", "expert_final_yaw_error_rad",
                            "expert_max_grasp_point_error_m", "expert_slip_free_rate", "expert_episode_wall_s",
-                           "expert_contact_impulse_Ns", "expert_failure_classes")}
+                           "expert_contact_impulse_Ns", "expert_failure_classes", "expert_success_rate_hand_yaw",
+                           "expert_failure_classes_hand_yaw")}
     if not quick:
         out["expert_push_success_rate_replan"] = {}
         out["expert_push_success_rate_planner"] = {}
@@ -88,6 +93,8 @@ def run(quick: bool, scenario_files=(), n_seeds: int | None = None) -> dict:
         out["expert_slip_free_rate"][key] = float(np.mean([m["slips"] == 0 for m in ms]))
         out["expert_contact_impulse_Ns"][key] = float(np.max([m["contact_impulse_Ns"] for m in ms]))
         out["expert_failure_classes"][key] = dict(Counter(m["failure_class"] for m in ms if m["failure_class"]))
+        ms_y, out["expert_success_rate_hand_yaw"][key] = _rate(env_id, scen, seeds, (StartKick,), hand_yaw=True)
+        out["expert_failure_classes_hand_yaw"][key] = dict(Counter(m["failure_class"] for m in ms_y if m["failure_class"]))
         if not quick:
             _, out["expert_push_success_rate_replan"][key] = _rate(env_id, scen, seeds, (StartKick, TorsoPush))
             ms_p, out["expert_push_success_rate_planner"][key] = _rate(env_id, scen, seeds, (StartKick, TorsoPush),

@@ -15,18 +15,21 @@ Keys (``python -m benchmarks --only family``):
   (``--quick``: 1 per level; full: 10 per level), with ``family_planner_solve_s`` (median wall time
   per task, solver builds included: one process, the solver cache warm after the first of a
   structure).
-- ``family_expert_success_rate``: per level, the expert (:func:`baselines.expert.rollout.rollout` on
-  ``EvaHandrail-v0`` with the task as ``scenario=``, StartKick, seed 1000 + k) on the same tasks:
+- ``family_expert_success_rate``: per level, the hand-yaw expert (:func:`baselines.expert.rollout.rollout` on
+  ``EvaHandrail-v0`` with the task as ``scenario=`` and ``hand_yaw=True``, StartKick, seed 1000 + k;
+  planned with ``planner_parameters(hand_yaw=True)``) on the same tasks:
   success = :func:`baselines.expert.rollout.reached` (final torso error <= 3 cm and yaw <= 0.05 rad, no
   slip, no env failure); ``family_expert_failures``: the episodes that did not, per failure class
   (:func:`baselines.expert.rollout.failure_class`; ``missed_grasp`` there: a grasp missed or latched
   more than 2 cm off its planned point, and the goal not reached).
 - ``python -m benchmarks.family [--per-level N] [--costs NAME ...] [--final-hold S] [--expert
-  NAME=VALUE ...] [--yaw-hold]``: the planner and expert figures alone with a planner variant
+  NAME=VALUE ...] [--servo [--yaw-hold]]``: the planner and expert figures alone with a planner variant
   (optional cost families such as ``box_centre`` added, ``final_hold_min_s``) and an expert
-  variant (ExpertParams fields, e.g. ``clock=true``; the servo tracker's single-support yaw hold),
-  as JSON: the levers of issue 21, measured by one command.
-- ``labelled_episodes_per_min`` (full only): ``baselines.expert.labelling.run`` on EvaCrawl-v0 with 1
+  variant (ExpertParams fields, e.g. ``clock=true``; ``--servo``: the expert on the 8-entry action,
+  with the default planner; ``--yaw-hold``: with the servo tracker's single-support yaw hold),
+  as JSON: the levers of issue 21, measured by one command. ``--costs`` and ``--final-hold`` add to
+  the hand-yaw expert's planner settings (or the default's with ``--servo``).
+- ``labelled_episodes_per_min`` (full only): ``baselines.expert.labelling.run`` on EvaCrawl-v1 (the hand-yaw expert) with 1
   and 2 Ray workers (embedded Ray, fresh workers: their solver builds included), 4 episodes each.
 """
 from __future__ import annotations
@@ -89,15 +92,21 @@ def env_figures(quick: bool) -> dict:
 
 
 def family_figures(per_level: int, planner_params=None, progress=None, expert_overrides=None,
-                   yaw_hold: bool = False) -> dict:
+                   yaw_hold: bool = False, hand_yaw: bool = True) -> dict:
     """The planner's and the expert's figures on the first ``per_level`` test tasks of each level;
     ``planner_params``: a PlannerParameters other than the default (e.g. an optional cost family
     on), with which every task is planned (:func:`baselines.planner.solve.plan_scenario`) and then
     executed by the expert (:func:`baselines.expert.rollout.expert_params` with
     ``expert_overrides``; ``yaw_hold``: the env's tracker holds a single held hand's relative yaw,
-    ``JointServoTracker(hold_yaw_weight_m=1.0)``); ``progress(k, n, line)`` after each task."""
+    ``JointServoTracker(hold_yaw_weight_m=1.0)``); ``hand_yaw`` (default): the hand-yaw expert, on
+    an env with ``hand_yaw=True``, planned with ``planner_parameters(hand_yaw=True)`` unless
+    ``planner_params`` is given (:data:`baselines.expert.rollout.HAND_YAW_EXPERT`); False: the
+    expert on the 8-entry action (the yaw about a single grip free). ``progress(k, n, line)`` after each task."""
     from baselines.expert.perturb import StartKick
     from baselines.expert.rollout import FAILURE_CLASSES, expert_params, plan_for, rollout
+
+    if yaw_hold and hand_yaw:
+        raise ValueError("family_figures: yaw_hold is the 8-entry action's tracker variant; pass hand_yaw=False with it")
     from eva_gym.trackers import JointServoTracker
     from baselines.planner.solve import plan_scenario
     from eva_gym.suites import load_suite
@@ -106,14 +115,15 @@ def family_figures(per_level: int, planner_params=None, progress=None, expert_ov
     plan_ok, plan_s, exp_ok, fails = {}, [], {}, {c: 0 for c in FAILURE_CLASSES}
     for k, task in enumerate(tasks):
         t = time.perf_counter()
-        res = plan_for(task.scenario) if planner_params is None else plan_scenario(task.scenario, planner_params)
+        res = plan_for(task.scenario, hand_yaw) if planner_params is None else plan_scenario(task.scenario, planner_params)
         plan_s.append(time.perf_counter() - t)
         plan_ok.setdefault(task.level, []).append(res.success)
         if res.success or planner_params is None:  # the default planner's failure: rollout reports it
             m = rollout("EvaHandrail-v0", seed=1000 + k, scenario=task.scenario, wrappers=(StartKick,),
                         plan=res.plan if res.success else None,
-                        params=expert_params(task.scenario, **(expert_overrides or {})),
-                        env_kwargs={"tracker": JointServoTracker(hold_yaw_weight_m=1.0)} if yaw_hold else None).metrics
+                        params=expert_params(task.scenario, hand_yaw=hand_yaw, **(expert_overrides or {})),
+                        env_kwargs={"tracker": JointServoTracker(hold_yaw_weight_m=1.0)} if yaw_hold
+                        else {"hand_yaw": hand_yaw}).metrics
         else:
             m = {"reached": False, "failure_class": "plan_failed"}
         if progress is not None:
@@ -139,7 +149,7 @@ def labelling_figures(episodes: int = 4) -> dict:
     for workers in (1, 2):
         with tempfile.TemporaryDirectory() as d:
             t = time.perf_counter()
-            run("EvaCrawl-v0", list(range(episodes)), Path(d) / "stage", workers=workers, quiet=True)
+            run("EvaCrawl-v1", list(range(episodes)), Path(d) / "stage", workers=workers, quiet=True)
             out[f"{workers}_workers"] = 60.0 * episodes / (time.perf_counter() - t)
     return {"labelled_episodes_per_min": out}
 
@@ -176,13 +186,13 @@ def _expert_overrides(p, items) -> dict:
 
 def _run(argv=None) -> int:
     """``python -m benchmarks.family [--per-level N] [--costs NAME ...] [--final-hold S] [--expert
-    NAME=VALUE ...] [--yaw-hold]``: the family figures with a planner variant (the optional cost
+    NAME=VALUE ...] [--servo [--yaw-hold]]``: the family figures with a planner variant (the optional cost
     families added to the default list, a final hold) and an expert variant, printed as JSON."""
     import dataclasses
     import json
 
+    from baselines.expert.rollout import planner_parameters
     from baselines.planner.families import COSTS
-    from baselines.planner.parameters import PlannerParameters
     from eva_gym.cli import ArgumentParser
     from eva_gym.cli import progress as bar
 
@@ -194,12 +204,18 @@ def _run(argv=None) -> int:
     p.add_argument("--expert", nargs="*", default=[], metavar="NAME=VALUE",
                    help="ExpertParams fields over DEFAULT_EXPERT (e.g. clock=true replan=false)")
     p.add_argument("--yaw-hold", action="store_true",
-                   help="the env's tracker holds a single held hand's relative yaw (JointServoTracker(hold_yaw_weight_m=1.0))")
+                   help="the env's tracker holds a single held hand's relative yaw (JointServoTracker(hold_yaw_weight_m=1.0)); "
+                        "with --servo")
+    p.add_argument("--servo", action="store_true",
+                   help="the expert on the 8-entry action (DEFAULT_EXPERT, the default planner; the yaw about a single "
+                        "grip free) instead of the hand-yaw expert")
     args = p.parse_args(argv)
+    if args.yaw_hold and not args.servo:
+        p.error("--yaw-hold: a variant of the 8-entry action's expert; add --servo")
     expert_over = _expert_overrides(p, args.expert)
     if args.per_level < 1:
         p.error(f"--per-level: expected an integer >= 1, got {args.per_level}")
-    prm = PlannerParameters()
+    prm = planner_parameters(hand_yaw=not args.servo)
     over = {}
     if args.costs:
         over["costs"] = prm.costs + tuple(c for c in args.costs if c not in prm.costs)
@@ -212,11 +228,12 @@ def _run(argv=None) -> int:
         b.update(1)
         b.set_postfix_str(line, refresh=False)
 
-    out = family_figures(args.per_level, prm, step, expert_over, args.yaw_hold)
+    out = family_figures(args.per_level, prm, step, expert_over, args.yaw_hold, hand_yaw=not args.servo)
     b.close()
     out["planner_overrides"] = {k: list(v) if isinstance(v, tuple) else v for k, v in over.items()}
     out["expert_overrides"] = expert_over
     out["yaw_hold"] = args.yaw_hold
+    out["hand_yaw"] = not args.servo
     print(json.dumps(out, indent=1))
     return 0
 

@@ -1,6 +1,7 @@
 """Plan every task of the ``ood`` suite (eva_gym/suites/ood/*.yaml) and print a markdown table.
 
     python -m benchmarks.ood_planner [--expert] [STEM_OR_PATH ...] > results/family/ood_planner.md
+    python -m benchmarks.ood_planner --expert --hand-yaw > results/family/ood_hand_yaw.md
 
 One ``baselines.planner.solve.plan_scenario`` per task, one after the other, with the default
 :class:`~baselines.planner.parameters.PlannerParameters`. Per task: success, the IPOPT solve
@@ -9,7 +10,9 @@ search, NLP build and dense check included), the IPOPT iterations summed over th
 the candidates solved, and the reason of a failure. ``--expert`` also executes each plan
 (:func:`baselines.expert.rollout.rollout` on ``EvaHandrail-v0`` with the task, StartKick, seed 1000) and
 adds whether it reached the goal (:func:`baselines.expert.rollout.reached`: 3 cm, 0.05 rad, no slip, no
-failure), the final errors and the failure class. Progress goes to stderr.
+failure), the final errors and the failure class. ``--hand-yaw``: the hand-yaw expert instead
+(planned with ``baselines.expert.rollout.planner_parameters(hand_yaw=True)``, run with
+``hand_yaw=True``: the planned yaw commanded in single support). Progress goes to stderr.
 
 Not part of ``python -m benchmarks`` (it defines no ``run``): a full pass takes minutes.
 """
@@ -49,12 +52,14 @@ def _select(args: list[str]) -> list[Path]:
     return out
 
 
-def plan_all(files, progress=sys.stderr, expert: bool = False) -> list[dict]:
+def plan_all(files, progress=sys.stderr, expert: bool = False, hand_yaw: bool = False) -> list[dict]:
     """One row per file (see the module docstring)."""
+    from baselines.expert.rollout import planner_parameters
+
     rows = []
     for f in files:
         sc = load_scenario(f)
-        res = plan_scenario(sc)
+        res = plan_scenario(sc, planner_parameters(hand_yaw) if hand_yaw else None)
         row = {"task": sc.name, "N": sc.grasps_per_hand, "T": sc.duration, "rails": len(sc.handrails),
                "success": res.success, "solve_time_s": res.solve_time_s, "total_time_s": res.total_time_s,
                "iterations": res.iterations, "candidates": len(res.attempts), "reason": res.reason}
@@ -62,7 +67,8 @@ def plan_all(files, progress=sys.stderr, expert: bool = False) -> list[dict]:
             from baselines.expert.perturb import StartKick
             from baselines.expert.rollout import rollout
 
-            m = rollout("EvaHandrail-v0", seed=1000, scenario=sc, plan=res.plan, wrappers=(StartKick,)).metrics
+            m = rollout("EvaHandrail-v0", seed=1000, scenario=sc, plan=res.plan, wrappers=(StartKick,),
+                        env_kwargs={"hand_yaw": True} if hand_yaw else None).metrics
             row.update({"reached": m["reached"], "final_error_m": m["final_error_m"],
                         "final_yaw_error_rad": m["final_yaw_error_rad"],
                         "failure_class": None if m["reached"] else m["failure_class"]})
@@ -106,16 +112,21 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.ood_planner", description=__doc__.splitlines()[0])
     p.add_argument("tasks", nargs="*", help="ood task stems or YAML paths (default: every ood task)")
     p.add_argument("--expert", action="store_true", help="also execute each plan with the expert")
+    p.add_argument("--hand-yaw", action="store_true",
+                   help="the hand-yaw expert's planner settings and, with --expert, the hand-yaw expert")
     args = p.parse_args(argv)
     files = _select(args.tasks)
     t0 = time.perf_counter()
-    rows = plan_all(files, expert=args.expert)
+    rows = plan_all(files, expert=args.expert, hand_yaw=args.hand_yaw)
     wall = time.perf_counter() - t0
     print("# Planner on the ood suite\n")
     cmd = COMMAND if args.expert else COMMAND.replace(" --expert", "")
+    if args.hand_yaw:
+        cmd = cmd.replace(" >", " --hand-yaw >").replace("ood_planner.md", "ood_hand_yaw.md")
     print(f"Made by `{cmd}`" + (f" (tasks: {' '.join(args.tasks)})" if args.tasks else "") +
           f" on {time.strftime('%Y-%m-%d')}, Python {platform.python_version()}, {platform.machine()}; "
-          f"default PlannerParameters, one task at a time, {wall:.0f} s in all. Times are wall-clock on a "
+          + ("planner_parameters(hand_yaw=True) and the hand-yaw expert" if args.hand_yaw else "default PlannerParameters")
+          + f", one task at a time, {wall:.0f} s in all. Times are wall-clock on a "
           "shared 2-core machine (other jobs running): compare them with care.\n")
     print("Tasks: `eva_gym/suites/ood/*.yaml` (each file's `description` says what is out of the generator's "
           "distribution). IPOPT solve = summed over the candidates solved; iterations likewise.\n")

@@ -1,4 +1,7 @@
 """``EvaCrawl-v0``: the crawl task family, a new task from :mod:`eva_gym.generator` at every reset.
+``EvaCrawl-v1`` is the same with ``hand_yaw=True``: the hands' relative-yaw commands as action
+entries 8 and 9 (:class:`eva_gym.env.EvaHandrailEnv`), which the planner's expert needs to turn
+the torso about a single grip (results/family/README.md).
 
 The model is compiled once, with a pool of :data:`POOL_RAILS` rails; a reset places the drawn
 task's rails (each capsule and stanchion the one geom of a mocap body: its pose, and the capsule's
@@ -79,9 +82,9 @@ class EvaCrawlEnv(EvaHandrailEnv):
 
     def __init__(self, level=0, **kwargs):
         if "scenario" in kwargs:
-            raise TypeError("EvaCrawl-v0 draws its task at every reset: pass reset(options={'scenario': ...}), not scenario=")
+            raise TypeError("EvaCrawl (v0, v1) draws its task at every reset: pass reset(options={'scenario': ...}), not scenario=")
         if kwargs.get("task", "pose") != "pose":
-            raise ValueError(f"task: EvaCrawl-v0 runs the pose task only, got {kwargs['task']!r}")
+            raise ValueError(f"task: EvaCrawl (v0, v1) runs the pose task only, got {kwargs['task']!r}")
         self.levels = self._check_levels(level)
         self._placer = None
         self.task_seed, self.task_level = 0, self.levels[0]

@@ -19,8 +19,13 @@ IDS = {
     **{env_id: {"scenario": sc, "task": "pose"} for env_id, sc in ENV_SCENARIOS.items()},
     "EvaReach-v0": {"task": "reach"},
     "EvaCrawl-v0": {"level": 0},
+    "EvaCrawl-v1": {"level": 0, "hand_yaw": True},
 }
-ENTRY_POINTS = {"EvaCrawl-v0": "eva_gym.crawl:EvaCrawlEnv"}
+CRAWL_IDS = ("EvaCrawl-v0", "EvaCrawl-v1")
+"""The task family's ids (:mod:`eva_gym.crawl`): v1 adds the hands' relative-yaw commands to the
+action (``hand_yaw=True``, 10 entries: how a policy turns the torso about a single grip), the
+space the planner's expert reaches >= 90 % of drawn tasks in (results/family/README.md)."""
+ENTRY_POINTS = {env_id: "eva_gym.crawl:EvaCrawlEnv" for env_id in CRAWL_IDS}
 """Ids whose entry point is not :data:`ENTRY_POINT` (the task family, :mod:`eva_gym.crawl`)."""
 
 

@@ -248,7 +248,8 @@ def test_demos_cli_refuses_bad_input_and_never_replaces_a_dataset(tmp_path, caps
                        (["--out", "bad name"], "--out 'bad name'"), (["--out", "eva/keep-v0"], "--overwrite"),
                        (["--root", str(tmp_path / "afile")], "--root"), (["--root", ""], "--root"),
                        (["--action-noise", "-0.1"], "--action-noise"), (["--action-noise", "nan"], "--action-noise"),
-                       (["--env", "CartPole-v1"], "--env"), (["--seed", "-1"], "--seed")):
+                       (["--env", "CartPole-v1"], "--env"), (["--seed", "-1"], "--seed"),
+                       (["--workers", "2"], "--workers / --address: only for --env EvaCrawl-v0 or EvaCrawl-v1")):
         refused(capsys, demos.main, demos.PROG, argv, says)  # the datasets root: MINARI_DATASETS_PATH
     assert snapshot(tmp_path) == before
 
@@ -436,5 +437,6 @@ def test_family_benchmark_cli_refuses_bad_input(capsys):
                        (["--final-hold", "-1"], "final_hold_min_s"), (["--per-level", "x"], "--per-level"),
                        (["--expert", "nope=1"], "NAME one of ExpertParams' fields"),
                        (["--expert", "clock"], "--expert: expected NAME=VALUE (e.g. clock=true), got 'clock'"),
-                       (["--expert", "clock_slow_m=x", "clock=true"], "--expert")):
+                       (["--expert", "clock_slow_m=x", "clock=true"], "--expert"),
+                       (["--yaw-hold"], "--yaw-hold: a variant of the 8-entry action's expert; add --servo")):
         refused(capsys, fam.main, fam.PROG, argv, says)

@@ -807,5 +807,7 @@ def test_hand_yaw_env_passes_the_checkers():
     env = gym.make("EvaHandrail-v0", hand_yaw=True)
     check_env(env.unwrapped, skip_render_check=True)
     sb3_check_env(env.unwrapped, warn=True)
-    crawl = gym.make("EvaCrawl-v0", hand_yaw=True)
-    assert crawl.action_space.shape == (10,)
+    crawl = gym.make("EvaCrawl-v1")  # the family with the yaw commands
+    assert crawl.action_space.shape == (10,) and crawl.unwrapped.hand_yaw
+    check_env(crawl.unwrapped, skip_render_check=True)
+    assert gym.make("EvaCrawl-v0").action_space.shape == (8,)

@@ -105,3 +105,12 @@ def test_demos_collects_a_crawl_dataset_that_records_its_tasks(tmp_path, monkeyp
     assert not (tmp_path / "eva" / "crawl-test-v0.partial").exists()  # staging removed once complete
     assert generate(seed, level).name == json.loads(
         (tmp_path / "eva" / "crawl-test-v0" / "labelling_log.jsonl").read_text().splitlines()[0])["task"]
+
+
+def test_hand_yaw_labelling_records_the_ten_entry_actions(tmp_path):
+    # EvaCrawl-v1 (hand_yaw=True): the hand-yaw expert (its planner settings, the yaw commands)
+    recs = labelling.run("EvaCrawl-v1", [0], tmp_path / "stage", workers=0, quiet=True)
+    r = recs[0]
+    assert r["ok"] and r["actions"].shape[1] == 10
+    assert np.abs(r["actions"][:, 8:]).max() > 0  # the single-support yaw was commanded
+    assert r["success"], r["reason"]

@@ -35,7 +35,7 @@ import eva_gym  # noqa: F401
 from eva_gym.cli import (ArgumentParser, UsageError, atomic_dir, command, existing_output, integer, number, progress,
                          refuse_existing, refuse_file)
 from eva_gym.episodes import EpisodeLog
-from eva_gym.registration import ENV_SCENARIOS
+from eva_gym.registration import CRAWL_IDS, ENV_SCENARIOS
 from eva_gym.scenario import HANDS
 from eva_gym.tasks import SUCCESS_POSITION_M
 
@@ -45,7 +45,8 @@ from .policy import PlanExpert
 from .reach import ReachExpert
 
 DEFAULT_IDS = {"EvaHandrail-v0": "eva/handrail-expert-v0", "EvaMultiHandrail-v0": "eva/multihandrail-expert-v0",
-               "EvaReach-v0": "eva/reach-expert-v0", "EvaCrawl-v0": "eva/crawl-expert-v0"}
+               "EvaReach-v0": "eva/reach-expert-v0", "EvaCrawl-v0": "eva/crawl-expert-v0",
+               "EvaCrawl-v1": "eva/crawl-expert-v1"}
 """The envs with an expert, and their default dataset ids."""
 PROG = "python -m baselines.expert.demos"
 
@@ -93,11 +94,11 @@ def make_env(env_id: str, kick_v_mps: float = START_KICK[0], kick_w_radps: float
 
 
 def make_expert(env_id: str, env):
-    """The expert of ``env_id`` for ``env``: the planner's crawl, or the scripted reach. EvaCrawl-v0
+    """The expert of ``env_id`` for ``env``: the planner's crawl, or the scripted reach. EvaCrawl-v0 (and v1)
     has none for the env as a whole: each episode's task is planned on its own
     (:func:`baselines.expert.labelling.label_episode`)."""
-    if env_id == "EvaCrawl-v0":
-        raise ValueError("make_expert: EvaCrawl-v0 draws a task per reset; baselines.expert.labelling.label_episode plans "
+    if env_id in CRAWL_IDS:
+        raise ValueError(f"make_expert: {env_id} draws a task per reset; baselines.expert.labelling.label_episode plans "
                          "and executes each episode")
     if env_id in ENV_SCENARIOS:
         sc = ENV_SCENARIOS[env_id]
@@ -151,7 +152,8 @@ def collect(env_id: str, episodes: int, dataset_id: str | None = None, seed: int
     Returns the dataset and, per episode, whether the expert succeeded (``info["is_success"]``,
     or for a crawl a final torso error within :data:`eva_gym.tasks.SUCCESS_POSITION_M`).
 
-    ``EvaCrawl-v0`` (a new task per seed) is labelled by :mod:`baselines.expert.labelling`: each episode
+    ``EvaCrawl-v0`` and ``EvaCrawl-v1`` (a new task per seed; v1's the hand-yaw expert on 10-entry
+    actions) are labelled by :mod:`baselines.expert.labelling`: each episode
     planned and executed as a Ray task on ``workers`` CPUs (embedded Ray, or the cluster at
     ``address``; 0: in this process), failed tasks logged, an interrupted run resumed."""
     import minari
@@ -165,7 +167,7 @@ def collect(env_id: str, episodes: int, dataset_id: str | None = None, seed: int
     if existing_output(target) is not None and not overwrite:
         raise FileExistsError(f"dataset {dataset_id}: {target} {existing_output(target)}; pass overwrite=True "
                               "(--overwrite) to replace it")
-    if env_id == "EvaCrawl-v0":
+    if env_id in CRAWL_IDS:
         return _collect_crawl(env_id, episodes, dataset_id, target, seed, action_noise, overwrite, quiet, workers,
                               address, env_kw)
     env = make_env(env_id, action_noise=action_noise, **env_kw)
@@ -264,12 +266,13 @@ def parse_args(argv=None):
     ap.add_argument("--action-noise", type=number(0), default=0.0, metavar="SIGMA",
                     help="execute the expert's action + N(0, SIGMA^2) on its continuous entries, record the clean one (DART)")
     ap.add_argument("--workers", type=integer(0), default=1,
-                    help="EvaCrawl-v0: Ray workers, one CPU each (embedded Ray; 0: no Ray, in this process)")
-    ap.add_argument("--address", default=None, help="EvaCrawl-v0: join the Ray cluster at this address (ray.init(address))")
+                    help="EvaCrawl-v0/v1: Ray workers, one CPU each (embedded Ray; 0: no Ray, in this process)")
+    ap.add_argument("--address", default=None, help="EvaCrawl-v0/v1: join the Ray cluster at this address (ray.init(address))")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     a = ap.parse_args(argv)
-    if a.env != "EvaCrawl-v0" and (a.workers != 1 or a.address):
-        raise UsageError(f"--workers / --address: only for --env EvaCrawl-v0 (its tasks are planned in parallel), not {a.env}")
+    if a.env not in CRAWL_IDS and (a.workers != 1 or a.address):
+        raise UsageError(f"--workers / --address: only for --env {' or '.join(CRAWL_IDS)} (its tasks are planned in "
+                         f"parallel), not {a.env}")
     a.out = check_dataset_id(DEFAULT_IDS[a.env] if a.out is None else a.out)
     if a.root is not None:
         if not a.root.strip():

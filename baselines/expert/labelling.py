@@ -61,12 +61,13 @@ def label_episode(env_id: str, seed: int, action_noise: float = 0.0, env_kwargs:
         out = {"seed": int(seed), "task": sc.name, "level": int(info["task_level"]), "task_seed": int(info["task_seed"]),
                "scenario": yaml.safe_dump(sc.to_dict(), sort_keys=False)}
         t1 = time.perf_counter()
-        res = plan_for(sc)
+        hand_yaw = bool(getattr(u, "hand_yaw", False))  # the hand-yaw expert on an env with hand_yaw=True
+        res = plan_for(sc, hand_yaw)
         out["plan_s"] = time.perf_counter() - t1
         if not res.success:
             return {**out, "ok": False, "success": False, "failure_class": "plan_failed", "reason": res.reason,
                     "wall_s": time.perf_counter() - t0}
-        expert = PlanExpert(res.plan, env, expert_params(sc))
+        expert = PlanExpert(res.plan, env, expert_params(sc, hand_yaw=hand_yaw))
         expert.reset()
         log = EpisodeLog(info, int(seed))
         obs_l, act_l, rew_l, term_l, trunc_l, inf_l = [obs], [], [], [], [], [_task_info(info)]

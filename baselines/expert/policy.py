@@ -1,8 +1,9 @@
 """The expert: a planner's :class:`~baselines.planner.trajectory.Plan` executed by the env's own physics.
 
-``expert = PlanExpert(plan, env)`` gives ``action = expert(obs, info)`` in the env's default
+``expert = PlanExpert(plan, env)`` gives ``action = expert(obs, info)`` in the env's
 ``hand_target`` action space (per hand a grasp-site target in the torso frame on the Eq. 13 box,
-then a grasp command). Two modes per hand, decided by the plan's grasp schedule:
+then a grasp command; with the env's ``hand_yaw=True`` also the relative yaw of a hand that holds
+alone, set to the planned torso yaw's). Two modes per hand, decided by the plan's grasp schedule:
 
 - *stance* (the hand holds a rail): the hand is fixed in the world, so commanding its torso-frame
   target as ``R_des^T (p_hold_W - o_des_W)`` makes the torso move to the planned pose (the arm's
@@ -40,8 +41,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eva_gym.env import HAND_YAW_RANGE_RAD
 from eva_gym.reach import box_intervals, rail_axes
-from eva_gym.robot import matrix_to_rpy, min_jerk, rpy_to_matrix
+from eva_gym.robot import hand_body, matrix_to_rpy, min_jerk, rpy_to_matrix
+from eva_gym.trackers import relative_yaw
 from eva_gym.scene import torso_floor_z
 from eva_gym.scenario import HANDS
 
@@ -123,7 +126,9 @@ class ExpertParams:
     alone, seeds 1000..1009) and 2/20 (with the hold, 1000..1019), along_rail 19/20 with the hold. What the clock cannot mend
     is the torso's yaw in single support: one held point leaves it free, it drifts 0.1-0.2 rad
     while the clock waits, and that turns the planned point (on the box's edge) out of the box.
-    results/family/README.md has the measured tries."""
+    results/family/README.md has the measured tries. On an env with ``hand_yaw=True`` the expert
+    commands the planned yaw in single support, and the clock is on in its settings
+    (:data:`baselines.expert.rollout.HAND_YAW_EXPERT`)."""
     clock_slow_m: float = 0.03
     """Torso lag (position, against the reference at tau) at which the clock starts to slow, m."""
     clock_stop_m: float = 0.08
@@ -177,6 +182,7 @@ class PlanExpert:
         self.p_bar = np.stack([rb.p_bar_B[h] for h in HANDS])
         self.eps = np.asarray(rb.workspace_half_extent_m, float)
         self.T = float(self.env.scenario.duration)
+        self._hand_body = [self.env.model.body(hand_body(h)).id for h in HANDS]
         self.dt = float(self.env.dt)
         self.p.check()
         self._load(plan)
@@ -412,9 +418,16 @@ class PlanExpert:
                         and np.linalg.norm(q_near_W[i] - p_goal) < p.close_radius_m)
                 due = row is not None and ta >= row["t_start_s"] - p.close_lead_s
                 cmd[i] = 1.0 if (near and due) else -1.0
-        a = np.empty(8, np.float32)
+        a = np.zeros(10 if env.hand_yaw else 8, np.float32)
         a_t = np.clip((target - self.p_bar) / self.eps, -1.0, 1.0)
         a[0:3], a[3], a[4:7], a[7] = a_t[0], cmd[0], a_t[1], cmd[1]
+        if env.hand_yaw:
+            # one held hand: the torso's yaw about it is the relative yaw's (entries 8, 9); command
+            # the planned yaw's (ignored by the env for a hand not in single support)
+            for i in range(2):
+                if latched[i] and not latched[1 - i]:
+                    R_hand = d.xmat[self._hand_body[i]].reshape(3, 3)
+                    a[8 + i] = np.clip(relative_yaw(R_des, R_hand) / HAND_YAW_RANGE_RAD, -1.0, 1.0)
         lg = self.log
         lg["t"].append(float(d.time))
         lg["tau"].append(t)

@@ -62,6 +62,37 @@ along_rail ends 4.2 cm off (drift); no stance gain tried (0.4, 0.45, 0.5, with o
 unloading) reached it on both (0.5: along_rail yes, multi_rail a collision)."""
 
 
+HAND_YAW_EXPERT = {"clock": True, "replan": False, "grip_governor_fraction": 0.8, "clock_catchup": 2.0,
+                   "clock_slow_m": 0.05, "clock_stop_m": 0.12}
+"""Expert settings on top of DEFAULT_EXPERT when the env takes the hands' relative-yaw commands
+(``hand_yaw=True``; the expert then commands the planned yaw in single support): the plan clock
+(waits for a due grasp, slows from 5 to 12 cm of torso lag, catches up at 2x), no local replan
+(its re-anchoring ratchets the reference back, results/family/README.md), the grip governor at
+0.8 of the rating. Measured on 2026-12-21 with :data:`HAND_YAW_PLANNER` (StartKick, seed 1000 + k,
+``python -m benchmarks.family --per-level 10``, ``python -m benchmarks.expert --hand-yaw``):
+results/family/README.md has the table. Without the yaw command the clock cannot hold a late
+grasp's point in the box (the torso turns 0.1-0.2 rad about one grip while it waits)."""
+
+HAND_YAW_PLANNER = {"costs": ("box_centre",), "final_hold_min_s": 0.5}
+"""Planner settings of the hand-yaw expert (:func:`planner_parameters`): the ``box_centre`` cost
+family added (grasps off the edges of the Eq. 13 boxes, where a torso that lags leaves them out of
+reach) and a final hold of at least 0.5 s (time for the clock's waits before T)."""
+
+
+def planner_parameters(hand_yaw: bool = False):
+    """The :class:`~baselines.planner.parameters.PlannerParameters` the expert plans with: the
+    default, or with :data:`HAND_YAW_PLANNER` for the hand-yaw expert."""
+    import dataclasses
+
+    from baselines.planner.parameters import PlannerParameters
+
+    prm = PlannerParameters()
+    if not hand_yaw:
+        return prm
+    costs = prm.costs + tuple(c for c in HAND_YAW_PLANNER["costs"] if c not in prm.costs)
+    return dataclasses.replace(prm, costs=costs, final_hold_min_s=HAND_YAW_PLANNER["final_hold_min_s"])
+
+
 def paper_tracker():
     """The paper's controllers as the env's tracker, as the crawl uses them: eq37 (kp 100, kd 20,
     null-space kps 100, kds 20) on free hands, with the servo IK's posture in the null space, and
@@ -71,16 +102,17 @@ def paper_tracker():
     return PaperHandTracker(ControllerParams(kps=100.0, kds=20.0), latched_law="servo", ik_posture=True)
 
 
-def expert_params(task=None, paper_controllers: bool = False, **overrides) -> ExpertParams:
+def expert_params(task=None, paper_controllers: bool = False, hand_yaw: bool = False, **overrides) -> ExpertParams:
     """The expert's :class:`ExpertParams` for ``task``: :data:`DEFAULT_EXPERT` (with
-    :data:`PAPER_TRACKER_EXPERT` for the paper's controllers as the tracker), then ``overrides``.
+    :data:`PAPER_TRACKER_EXPERT` for the paper's controllers as the tracker, with
+    :data:`HAND_YAW_EXPERT` for an env with ``hand_yaw=True``), then ``overrides``.
 
     ``task`` (a :class:`Scenario`, a built-in name or YAML path, a Plan, or None) is accepted for
     the callers that pass one and is not read: the settings are the same on every task
     (:data:`DEFAULT_EXPERT`, one set measured at 0.95 on both crawl tasks, where the former
     per-name sets each failed the other task), so two scenarios that differ only in their names
     get the same settings by construction."""
-    extra = PAPER_TRACKER_EXPERT if paper_controllers else {}
+    extra = {**(PAPER_TRACKER_EXPERT if paper_controllers else {}), **(HAND_YAW_EXPERT if hand_yaw else {})}
     return ExpertParams(**{**DEFAULT_EXPERT, **extra, **overrides})
 
 
@@ -89,21 +121,22 @@ PLAN_CACHE_SIZE = 32
 warm-started replans, so the cache is bounded."""
 
 
-def plan_for(scenario):
+def plan_for(scenario, hand_yaw: bool = False):
     """The planner's :class:`~baselines.planner.solve.PlanResult` for any task (a :class:`Scenario`,
-    a built-in name or a YAML path), from :func:`baselines.planner.solve.plan_scenario`, solved
-    once per process per Scenario (the frozen dataclass is the cache key: equal scenarios share a
+    a built-in name or a YAML path), from :func:`baselines.planner.solve.plan_scenario` with
+    :func:`planner_parameters` (``hand_yaw``: the hand-yaw expert's), solved
+    once per process per Scenario and settings (the frozen dataclass is the cache key: equal scenarios share a
     solve). Never raises for a task the planner cannot solve: ``success`` is False and ``reason``
     says why (an exception inside the planner is reported the same way, as its type and message)."""
-    return _solve(load_scenario(scenario))
+    return _solve(load_scenario(scenario), bool(hand_yaw))
 
 
 @lru_cache(maxsize=PLAN_CACHE_SIZE)
-def _solve(sc: Scenario):
+def _solve(sc: Scenario, hand_yaw: bool = False):
     from baselines.planner.solve import PlanResult, plan_scenario
 
     try:
-        return plan_scenario(sc)
+        return plan_scenario(sc, planner_parameters(hand_yaw) if hand_yaw else None)
     except Exception as e:  # noqa: BLE001  (an expert episode reports a planner failure, it does not raise)
         return PlanResult(False, f"planner raised {type(e).__name__}: {e}")
 
@@ -201,6 +234,9 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
     that result's plan); otherwise drift is handled by the expert's local blend.
     ``paper_controllers``: the env's tracker is :func:`paper_tracker` (the paper's laws on the
     free hands) and the expert's default settings add :data:`PAPER_TRACKER_EXPERT`.
+    An env with ``hand_yaw=True`` (``env_kwargs={"hand_yaw": True}``) runs the hand-yaw expert:
+    planned with :func:`planner_parameters` ``(hand_yaw=True)``, settings with
+    :data:`HAND_YAW_EXPERT`.
     """
     own = env is None
     if paper_controllers and not own:
@@ -231,8 +267,9 @@ def _episode(env, seed, plan, params, render, planner_replan, paper_controllers)
     obs, info = env.reset(seed=seed)
     log = EpisodeLog(info, seed)
     replanner = None
+    hand_yaw = bool(getattr(u, "hand_yaw", False))
     if plan is None:
-        res = plan_for(u.scenario)
+        res = plan_for(u.scenario, hand_yaw)
         if not res.success:
             return _plan_failed(log.finish(env), u, res.reason)
         plan = res.plan
@@ -242,7 +279,7 @@ def _episode(env, seed, plan, params, render, planner_replan, paper_controllers)
             replanner = PlannerReplanner(res)
     elif planner_replan:
         raise ValueError("rollout: planner_replan replans plan_for(scenario)'s own result; pass no plan")
-    expert = PlanExpert(plan, env, params or expert_params(u.scenario, paper_controllers), replanner=replanner)
+    expert = PlanExpert(plan, env, params or expert_params(u.scenario, paper_controllers, hand_yaw), replanner=replanner)
     expert.reset()
     frames = []
     term = trunc = False

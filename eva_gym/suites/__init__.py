@@ -22,6 +22,7 @@ import numpy as np
 
 from eva_gym.episodes import EpisodeLog
 from eva_gym.generator import LEVELS, generate
+from eva_gym.registration import CRAWL_IDS
 from eva_gym.scenario import Scenario, ScenarioError, load_scenario
 
 TRAIN_SEED_LIMIT = 2 ** 30
@@ -88,7 +89,7 @@ def evaluate(policy, suite: "str | Path | Iterable[SuiteTask]", *, n: int | None
              env_id: str = CRAWL_ID) -> dict[str, Any]:
     """Run ``policy`` once on every task of ``suite`` in ``env_id`` (seed = task index).
 
-    ``EvaCrawl-v0`` (the default) runs every task in one env (``reset(options={"scenario": ...})``);
+    ``EvaCrawl-v0`` (the default; ``EvaCrawl-v1`` the same) runs every task in one env (``reset(options={"scenario": ...})``);
     another id (a policy trained on ``EvaHandrail-v0``, whose observation has no rail map) gets
     one ``gym.make(env_id, scenario=task)`` per task, so its own observation sees each layout.
 
@@ -113,7 +114,7 @@ def evaluate(policy, suite: "str | Path | Iterable[SuiteTask]", *, n: int | None
             e = w(e)
         return e
 
-    one = env_id == CRAWL_ID
+    one = env_id in CRAWL_IDS
     env = make() if one else None
     episodes = []
     it = tasks
