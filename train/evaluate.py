@@ -13,7 +13,7 @@ its seed; the crawl tasks otherwise start identically on every seed, so a determ
 episodes there are one episode repeated.
 
 ``--suite``: one episode per task of a suite (eva_gym.suites: ``test``, ``ood``, ``train``, a
-folder of Scenario YAML files or one file), in EvaCrawl-v0 for a run trained there, else in the
+folder of Scenario YAML files or one file), in EvaCrawl-v0 (or v1) for a run trained there, else in the
 run's env id with each task as its ``scenario=``; prints the success rate per level and the
 failures, writes RUN_DIR/evaluation_suite_{name}.json. ``--tasks N``: the first N tasks.
 """

@@ -293,7 +293,7 @@ def suite_evaluation_file(run_dir: Path, suite: "str | Path") -> Path:
 def evaluate_run_on_suite(run_dir: Path, suite: "str | Path", n: int | None = None, progress: bool = True,
                           out_dir: Path | None = None) -> dict:
     """A saved run on a suite (``train``, ``test``, ``ood``, a folder of YAML files or one file):
-    one episode per task, in EvaCrawl-v0 for a run trained there, else in the run's own env id
+    one episode per task, in EvaCrawl-v0 (or v1) for a run trained there, else in the run's own env id
     with ``scenario=`` each task (:func:`eva_gym.suites.evaluate`). Writes
     :func:`suite_evaluation_file` and returns its content: the success rate per level, per
     failure class, the median final errors, and every episode (into ``out_dir`` when given)."""
