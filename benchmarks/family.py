@@ -22,7 +22,7 @@ Keys (``python -m benchmarks --only family``):
   slip, no env failure); ``family_expert_failures``: the episodes that did not, per failure class
   (:func:`baselines.expert.rollout.failure_class`; ``missed_grasp`` there: a grasp missed or latched
   more than 2 cm off its planned point, and the goal not reached).
-- ``python -m benchmarks.family [--per-level N] [--costs NAME ...] [--final-hold S] [--expert
+- ``python -m benchmarks.family [--per-level N] [--workers W] [--costs NAME ...] [--final-hold S] [--expert
   NAME=VALUE ...] [--servo [--yaw-hold]]``: the planner and expert figures alone with a planner variant
   (optional cost families such as ``box_centre`` added, ``final_hold_min_s``) and an expert
   variant (ExpertParams fields, e.g. ``clock=true``; ``--servo``: the expert on the 8-entry action,
@@ -91,9 +91,34 @@ def env_figures(quick: bool) -> dict:
             "crawl_to_handrail_step_ratio": statistics.median([a / b for a, b in zip(same, r)])}
 
 
+def _task_figures(k: int, scenario, planner_params, expert_overrides, yaw_hold: bool, hand_yaw: bool) -> dict:
+    """One test task of :func:`family_figures`: planned, then executed (seed 1000 + k); plain data
+    (a worker process returns it)."""
+    from baselines.expert.perturb import StartKick
+    from baselines.expert.rollout import expert_params, plan_for, rollout
+    from baselines.planner.solve import plan_scenario
+    from eva_gym.trackers import JointServoTracker
+
+    t = time.perf_counter()
+    res = plan_for(scenario, hand_yaw) if planner_params is None else plan_scenario(scenario, planner_params)
+    plan_s = time.perf_counter() - t
+    if res.success or planner_params is None:  # the default planner's failure: rollout reports it
+        m = rollout("EvaHandrail-v0", seed=1000 + k, scenario=scenario, wrappers=(StartKick,),
+                    plan=res.plan if res.success else None,
+                    params=expert_params(scenario, hand_yaw=hand_yaw, **(expert_overrides or {})),
+                    env_kwargs={"tracker": JointServoTracker(hold_yaw_weight_m=1.0)} if yaw_hold
+                    else {"hand_yaw": hand_yaw}).metrics
+    else:
+        m = {"reached": False, "failure_class": "plan_failed", "final_error_m": float("nan")}
+    return {"k": k, "plan_ok": bool(res.success), "plan_s": plan_s, "reached": bool(m["reached"]),
+            "failure_class": None if m["reached"] else m["failure_class"],
+            "final_error_m": float(m["final_error_m"])}
+
+
 def family_figures(per_level: int, planner_params=None, progress=None, expert_overrides=None,
-                   yaw_hold: bool = False, hand_yaw: bool = True) -> dict:
-    """The planner's and the expert's figures on the first ``per_level`` test tasks of each level;
+                   yaw_hold: bool = False, hand_yaw: bool = True, workers: int = 1) -> dict:
+    """The planner's and the expert's figures on the first ``per_level`` test tasks of each level
+    (the whole suite from 67 on);
     ``planner_params``: a PlannerParameters other than the default (e.g. an optional cost family
     on), with which every task is planned (:func:`baselines.planner.solve.plan_scenario`) and then
     executed by the expert (:func:`baselines.expert.rollout.expert_params` with
@@ -101,45 +126,58 @@ def family_figures(per_level: int, planner_params=None, progress=None, expert_ov
     ``JointServoTracker(hold_yaw_weight_m=1.0)``); ``hand_yaw`` (default): the hand-yaw expert, on
     an env with ``hand_yaw=True``, planned with ``planner_parameters(hand_yaw=True)`` unless
     ``planner_params`` is given (:data:`baselines.expert.rollout.HAND_YAW_EXPERT`); False: the
-    expert on the 8-entry action (the yaw about a single grip free). ``progress(k, n, line)`` after each task."""
-    from baselines.expert.perturb import StartKick
-    from baselines.expert.rollout import FAILURE_CLASSES, expert_params, plan_for, rollout
+    expert on the 8-entry action (the yaw about a single grip free). ``workers`` > 1: that many
+    processes, a task each at a time (each builds its own solvers: the planner's median time per
+    task is then not the one-process figure). ``progress(k, n, line)`` after each task.
+    ``family_expert_tasks``: per task, its index in the suite, level, whether it was reached, the
+    failure class and the final error."""
+    from baselines.expert.rollout import FAILURE_CLASSES
+    from eva_gym.suites import load_suite
 
     if yaw_hold and hand_yaw:
         raise ValueError("family_figures: yaw_hold is the 8-entry action's tracker variant; pass hand_yaw=False with it")
-    from eva_gym.trackers import JointServoTracker
-    from baselines.planner.solve import plan_scenario
-    from eva_gym.suites import load_suite
-
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"family_figures: workers: expected an integer >= 1, got {workers!r}")
     tasks = load_suite("test", 3 * per_level)
-    plan_ok, plan_s, exp_ok, fails = {}, [], {}, {c: 0 for c in FAILURE_CLASSES}
-    for k, task in enumerate(tasks):
-        t = time.perf_counter()
-        res = plan_for(task.scenario, hand_yaw) if planner_params is None else plan_scenario(task.scenario, planner_params)
-        plan_s.append(time.perf_counter() - t)
-        plan_ok.setdefault(task.level, []).append(res.success)
-        if res.success or planner_params is None:  # the default planner's failure: rollout reports it
-            m = rollout("EvaHandrail-v0", seed=1000 + k, scenario=task.scenario, wrappers=(StartKick,),
-                        plan=res.plan if res.success else None,
-                        params=expert_params(task.scenario, hand_yaw=hand_yaw, **(expert_overrides or {})),
-                        env_kwargs={"tracker": JointServoTracker(hold_yaw_weight_m=1.0)} if yaw_hold
-                        else {"hand_yaw": hand_yaw}).metrics
-        else:
-            m = {"reached": False, "failure_class": "plan_failed"}
+    args = [(k, task.scenario, planner_params, expert_overrides, yaw_hold, hand_yaw) for k, task in enumerate(tasks)]
+    rows = []
+
+    def done(row):
+        rows.append(row)
         if progress is not None:
-            progress(k, len(tasks), f"level {task.level}: {'reached' if m['reached'] else m['failure_class']}")
-        exp_ok.setdefault(task.level, []).append(m["reached"])
-        if not m["reached"]:
-            fails[m["failure_class"]] = fails.get(m["failure_class"], 0) + 1
+            progress(row["k"], len(tasks), f"level {tasks[row['k']].level}: {'reached' if row['reached'] else row['failure_class']}")
+
+    if workers == 1:
+        for a in args:
+            done(_task_figures(*a))
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            for f in as_completed([pool.submit(_task_figures, *a) for a in args]):
+                done(f.result())
+    rows.sort(key=lambda r: r["k"])
+    plan_ok, exp_ok, fails = {}, {}, {c: 0 for c in FAILURE_CLASSES}
+    for r in rows:
+        lv = tasks[r["k"]].level
+        plan_ok.setdefault(lv, []).append(r["plan_ok"])
+        exp_ok.setdefault(lv, []).append(r["reached"])
+        if not r["reached"]:
+            fails[r["failure_class"]] = fails.get(r["failure_class"], 0) + 1
 
     def rates(d):
         out = {lv: float(np.mean(v)) for lv, v in sorted(d.items())}
         out["all"] = float(np.mean([x for v in d.values() for x in v]))
         return out
 
-    return {"family_planner_success_rate": rates(plan_ok), "family_planner_solve_s": statistics.median(plan_s),
+    return {"family_planner_success_rate": rates(plan_ok),
+            "family_planner_solve_s": statistics.median([r["plan_s"] for r in rows]),
             "family_expert_success_rate": rates(exp_ok), "family_expert_failures": fails,
-            "family_tasks_per_level": per_level}
+            "family_tasks_per_level": {lv: len(v) for lv, v in sorted(exp_ok.items())},
+            "family_expert_tasks": [{"k": r["k"], "level": tasks[r["k"]].level, "reached": r["reached"],
+                                     "failure_class": r["failure_class"], "final_error_m": r["final_error_m"]}
+                                    for r in rows]}
 
 
 def labelling_figures(episodes: int = 4) -> dict:
@@ -195,9 +233,11 @@ def _run(argv=None) -> int:
     from baselines.planner.families import COSTS
     from eva_gym.cli import ArgumentParser
     from eva_gym.cli import progress as bar
+    from eva_gym.suites import TEST_SIZE
 
     p = ArgumentParser(prog=PROG, description=_run.__doc__.splitlines()[0])
-    p.add_argument("--per-level", type=int, default=10, help="test tasks per level (default 10)")
+    p.add_argument("--per-level", type=int, default=10, help="test tasks per level (default 10; 67: the whole suite)")
+    p.add_argument("--workers", type=int, default=1, help="processes, one task each at a time (default 1)")
     p.add_argument("--costs", nargs="*", default=[], choices=sorted(COSTS), metavar="NAME",
                    help=f"cost families to add to the default list (one of {', '.join(sorted(COSTS))})")
     p.add_argument("--final-hold", type=float, default=None, help="PlannerParameters.final_hold_min_s, s")
@@ -215,6 +255,8 @@ def _run(argv=None) -> int:
     expert_over = _expert_overrides(p, args.expert)
     if args.per_level < 1:
         p.error(f"--per-level: expected an integer >= 1, got {args.per_level}")
+    if args.workers < 1:
+        p.error(f"--workers: expected an integer >= 1, got {args.workers}")
     prm = planner_parameters(hand_yaw=not args.servo)
     over = {}
     if args.costs:
@@ -222,13 +264,14 @@ def _run(argv=None) -> int:
     if args.final_hold is not None:
         over["final_hold_min_s"] = args.final_hold
     prm = dataclasses.replace(prm, **over) if over else None  # PlannerParameters checks the values
-    b = bar(total=3 * args.per_level, desc="family", unit="task")
+    b = bar(total=min(3 * args.per_level, TEST_SIZE), desc="family", unit="task")
 
     def step(k, n, line):
         b.update(1)
         b.set_postfix_str(line, refresh=False)
 
-    out = family_figures(args.per_level, prm, step, expert_over, args.yaw_hold, hand_yaw=not args.servo)
+    out = family_figures(args.per_level, prm, step, expert_over, args.yaw_hold, hand_yaw=not args.servo,
+                         workers=args.workers)
     b.close()
     out["planner_overrides"] = {k: list(v) if isinstance(v, tuple) else v for k, v in over.items()}
     out["expert_overrides"] = expert_over

@@ -438,5 +438,29 @@ def test_family_benchmark_cli_refuses_bad_input(capsys):
                        (["--expert", "nope=1"], "NAME one of ExpertParams' fields"),
                        (["--expert", "clock"], "--expert: expected NAME=VALUE (e.g. clock=true), got 'clock'"),
                        (["--expert", "clock_slow_m=x", "clock=true"], "--expert"),
-                       (["--yaw-hold"], "--yaw-hold: a variant of the 8-entry action's expert; add --servo")):
+                       (["--yaw-hold"], "--yaw-hold: a variant of the 8-entry action's expert; add --servo"),
+                       (["--workers", "0"], "--workers: expected an integer >= 1")):
         refused(capsys, fam.main, fam.PROG, argv, says)
+
+
+def test_family_figures_count_per_level_and_failure_class(monkeypatch):
+    # the aggregation over tasks (a stand-in for the per-task plan and rollout): task k of the
+    # test suite is level k % 3; tasks 1 and 5 (level 1, 2) fail, 5 because its plan failed
+    import benchmarks.family as fam
+
+    def fake(k, scenario, planner_params, expert_overrides, yaw_hold, hand_yaw):
+        assert hand_yaw and not yaw_hold
+        bad = {1: "drift", 5: "plan_failed"}
+        return {"k": k, "plan_ok": k != 5, "plan_s": float(k), "reached": k not in bad,
+                "failure_class": bad.get(k), "final_error_m": 0.01 * k}
+    monkeypatch.setattr(fam, "_task_figures", fake)
+    seen = []
+    out = fam.family_figures(2, progress=lambda k, n, line: seen.append((k, n, line)))
+    assert out["family_expert_success_rate"] == {"0": 1.0, "1": 0.5, "2": 0.5, "all": pytest.approx(4 / 6)}
+    assert out["family_planner_success_rate"]["2"] == 0.5 and out["family_planner_success_rate"]["0"] == 1.0
+    assert out["family_expert_failures"]["drift"] == 1 and out["family_expert_failures"]["plan_failed"] == 1
+    assert out["family_tasks_per_level"] == {"0": 2, "1": 2, "2": 2}
+    assert [t["k"] for t in out["family_expert_tasks"]] == list(range(6))
+    assert out["family_planner_solve_s"] == 2.5 and len(seen) == 6 and seen[1][2] == "level 1: drift"
+    with pytest.raises(ValueError, match="workers"):
+        fam.family_figures(1, workers=0)

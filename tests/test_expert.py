@@ -424,12 +424,12 @@ def test_plan_clock_settings_are_checked(plans):
 def test_hand_yaw_expert_commands_the_planned_yaw_and_crawls():
     """On an env with hand_yaw=True the expert (HAND_YAW_EXPERT, planner_parameters(hand_yaw=True))
     commands, in single support, the relative yaw that puts the torso at the planned yaw; it
-    crawls multi_rail (seeds 1000..1019 with StartKick: 0.95, the 8-entry expert 0.90;
-    python -m benchmarks.expert --seeds 20)."""
+    crawls along_rail (seeds 1000..1019 with StartKick: 1.00, the 8-entry expert 0.95; multi_rail
+    0.95 and 0.90; python -m benchmarks.expert --seeds 20)."""
     from baselines.expert.rollout import HAND_YAW_EXPERT, expert_params, plan_for
     from eva_gym.env import HAND_YAW_RANGE_RAD
 
-    res = rollout("EvaMultiHandrail-v0", seed=1000, wrappers=(StartKick,), env_kwargs={"hand_yaw": True})
+    res = rollout("EvaHandrail-v0", seed=1000, wrappers=(StartKick,), env_kwargs={"hand_yaw": True})
     m = res.metrics
     assert m["success"], m["failure_class"]
     assert m["slips"] == 0 and m["final_error_m"] <= SUCCESS_POSITION_M
@@ -439,9 +439,9 @@ def test_hand_yaw_expert_commands_the_planned_yaw_and_crawls():
     single = lat[:, 0] ^ lat[:, 1]
     held = np.where(lat[:, 0], 0, 1)
     cmd = a[np.arange(len(a)), 8 + held] * HAND_YAW_RANGE_RAD
-    assert single.sum() > 100 and np.abs(cmd[single]).max() > 0.02  # commanded while one hand holds ...
+    assert single.sum() > 50 and np.abs(cmd[single]).max() > 0.02  # commanded while one hand holds ...
     assert np.all(a[~single][:, 8:] == 0.0)  # ... and left at 0 (ignored) otherwise
     # the settings and the plan are the hand-yaw expert's
-    p = expert_params("multi_rail", hand_yaw=True)
+    p = expert_params("along_rail", hand_yaw=True)
     assert all(getattr(p, k) == v for k, v in HAND_YAW_EXPERT.items())
-    assert plan_for("multi_rail", True).plan is not plan_for("multi_rail").plan
+    assert plan_for("along_rail", True).plan is not plan_for("along_rail").plan

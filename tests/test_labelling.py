@@ -107,10 +107,15 @@ def test_demos_collects_a_crawl_dataset_that_records_its_tasks(tmp_path, monkeyp
         (tmp_path / "eva" / "crawl-test-v0" / "labelling_log.jsonl").read_text().splitlines()[0])["task"]
 
 
-def test_hand_yaw_labelling_records_the_ten_entry_actions(tmp_path):
-    # EvaCrawl-v1 (hand_yaw=True): the hand-yaw expert (its planner settings, the yaw commands)
-    recs = labelling.run("EvaCrawl-v1", [0], tmp_path / "stage", workers=0, quiet=True)
-    r = recs[0]
-    assert r["ok"] and r["actions"].shape[1] == 10
-    assert np.abs(r["actions"][:, 8:]).max() > 0  # the single-support yaw was commanded
-    assert r["success"], r["reason"]
+def test_hand_yaw_labelling_plans_and_runs_the_hand_yaw_expert(monkeypatch):
+    # EvaCrawl-v1 (hand_yaw=True): the task is planned with the hand-yaw expert's planner settings
+    # (a stand-in planner here, that fails: the record says so; the expert's own 10-entry
+    # actions are tested in tests/test_expert.py)
+    from baselines.planner.solve import PlanResult
+
+    calls = []
+    monkeypatch.setattr(labelling, "plan_for", lambda sc, hand_yaw=False: calls.append(hand_yaw) or PlanResult(False, "stub"))
+    r = labelling.label_episode("EvaCrawl-v1", 0)
+    assert calls == [True] and not r["ok"] and r["failure_class"] == "plan_failed"
+    labelling.label_episode("EvaCrawl-v0", 0)
+    assert calls == [True, False]
