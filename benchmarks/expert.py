@@ -52,7 +52,7 @@ def _rate(env_id, scenario, seeds, wrappers, planner_replan=False, paper_control
     params = expert_params(scenario, paper_controllers, hand_yaw, **kw)
     ms = [rollout(env_id, s, scenario=scenario, wrappers=wrappers, params=params,
                   planner_replan=planner_replan, paper_controllers=paper_controllers,
-                  env_kwargs={"hand_yaw": True} if hand_yaw else None).metrics
+                  env_kwargs={"hand_yaw": hand_yaw}).metrics
           for s in seeds]
     return ms, float(np.mean([m["success"] for m in ms]))
 

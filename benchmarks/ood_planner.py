@@ -59,7 +59,7 @@ def plan_all(files, progress=sys.stderr, expert: bool = False, hand_yaw: bool = 
     rows = []
     for f in files:
         sc = load_scenario(f)
-        res = plan_scenario(sc, planner_parameters(hand_yaw) if hand_yaw else None)
+        res = plan_scenario(sc, planner_parameters(hand_yaw))
         row = {"task": sc.name, "N": sc.grasps_per_hand, "T": sc.duration, "rails": len(sc.handrails),
                "success": res.success, "solve_time_s": res.solve_time_s, "total_time_s": res.total_time_s,
                "iterations": res.iterations, "candidates": len(res.attempts), "reason": res.reason}
@@ -68,7 +68,7 @@ def plan_all(files, progress=sys.stderr, expert: bool = False, hand_yaw: bool = 
             from baselines.expert.rollout import rollout
 
             m = rollout("EvaHandrail-v0", seed=1000, scenario=sc, plan=res.plan, wrappers=(StartKick,),
-                        env_kwargs={"hand_yaw": True} if hand_yaw else None).metrics
+                        env_kwargs={"hand_yaw": hand_yaw}).metrics
             row.update({"reached": m["reached"], "final_error_m": m["final_error_m"],
                         "final_yaw_error_rad": m["final_yaw_error_rad"],
                         "failure_class": None if m["reached"] else m["failure_class"]})

@@ -160,6 +160,7 @@ class JointServoTracker:
         self.yaw_command_weight_m = float(yaw_command_weight_m)
         self.yaw_damping_s = float(yaw_damping_s)
         self._yaw_cmd = [math.nan, math.nan]
+        self._yaw_commanded = False  # whether either entry of _yaw_cmd is a number
         self._model_id: int | None = None
 
     def servo_gains(self, robot: RobotInfo) -> tuple[np.ndarray, np.ndarray]:
@@ -219,6 +220,7 @@ class JointServoTracker:
         self._psi_prev = [math.nan, math.nan]  # psi and time at the last call while on (the damping's rate)
         self._t_prev = [0.0, 0.0]
         self._yaw_cmd = [math.nan, math.nan]
+        self._yaw_commanded = False
         self._views = kernels.DataViews()
 
     def _make_views(self, data) -> tuple:
@@ -232,8 +234,7 @@ class JointServoTracker:
         is set here first when the yaw hold is on.
         """
         R, sites, p, hand_xmat, xaxis, xanchor, q = self._views.of(data, self._make_views)
-        if self.hold_yaw_weight_m > 0.0 or self._yaw_on[0] or self._yaw_on[1] or self._yaw_cmd[0] == self._yaw_cmd[0] \
-                or self._yaw_cmd[1] == self._yaw_cmd[1]:  # (x == x: not NaN)
+        if self.hold_yaw_weight_m > 0.0 or self._yaw_commanded or self._yaw_on[0] or self._yaw_on[1]:
             self._yaw_task(data, R, latched)
         out = np.empty(14)
         kernels.dls_ik(self._e, R, sites, p, hand_xmat, xaxis, xanchor, self._j0[0], self._j0[1], self._w,
@@ -247,6 +248,7 @@ class JointServoTracker:
         sets it every step). Kept until changed; :meth:`reset` clears it."""
         a, b = float(psi_rad[0]), float(psi_rad[1])
         self._yaw_cmd = [a, b]
+        self._yaw_commanded = math.isfinite(a) or math.isfinite(b)
 
     def relative_yaw(self, data) -> np.ndarray:
         """Each hand's rotation about its gripper axis relative to the torso (2,), rad (left, right)."""

@@ -61,7 +61,7 @@ def label_episode(env_id: str, seed: int, action_noise: float = 0.0, env_kwargs:
         out = {"seed": int(seed), "task": sc.name, "level": int(info["task_level"]), "task_seed": int(info["task_seed"]),
                "scenario": yaml.safe_dump(sc.to_dict(), sort_keys=False)}
         t1 = time.perf_counter()
-        hand_yaw = bool(getattr(u, "hand_yaw", False))  # the hand-yaw expert on an env with hand_yaw=True
+        hand_yaw = u.hand_yaw  # the hand-yaw expert on an env with hand_yaw=True
         res = plan_for(sc, hand_yaw)
         out["plan_s"] = time.perf_counter() - t1
         if not res.success:

@@ -119,7 +119,7 @@ class ExpertParams:
 
     Off by default: measured 2026-12-21 (StartKick, seed 1000 + k), with replan off, the grip
     governor at 0.8, catch-up 1.6 and slowing from 5 to 12 cm (``python -m benchmarks.family
-    --per-level 10 --expert clock=true replan=false grip_governor_fraction=0.8 clock_catchup=1.6
+    --per-level 10 --servo --expert clock=true replan=false grip_governor_fraction=0.8 clock_catchup=1.6
     clock_slow_m=0.05 clock_stop_m=0.12 [--yaw-hold]``), the first 30 test tasks reach the goal on
     12/30 (the default expert: 12/30), and with the servo tracker's single-support yaw hold
     (``--yaw-hold``) on 17/30; but multi_rail falls from 0.90 (seeds 1000..1019) to 3/10 (clock

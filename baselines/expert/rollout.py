@@ -69,7 +69,7 @@ HAND_YAW_EXPERT = {"clock": True, "replan": False, "grip_governor_fraction": 0.8
 (waits for a due grasp, slows from 5 to 12 cm of torso lag, catches up at 2x), no local replan
 (its re-anchoring ratchets the reference back, results/family/README.md), the grip governor at
 0.8 of the rating. Measured on 2026-12-21 with :data:`HAND_YAW_PLANNER` (StartKick, seed 1000 + k,
-``python -m benchmarks.family --per-level 10``, ``python -m benchmarks.expert --hand-yaw``):
+``python -m benchmarks.family --per-level 10``, ``python -m benchmarks.expert --seeds 20``):
 results/family/README.md has the table. Without the yaw command the clock cannot hold a late
 grasp's point in the box (the torso turns 0.1-0.2 rad about one grip while it waits)."""
 
@@ -136,7 +136,7 @@ def _solve(sc: Scenario, hand_yaw: bool = False):
     from baselines.planner.solve import PlanResult, plan_scenario
 
     try:
-        return plan_scenario(sc, planner_parameters(hand_yaw) if hand_yaw else None)
+        return plan_scenario(sc, planner_parameters(hand_yaw))
     except Exception as e:  # noqa: BLE001  (an expert episode reports a planner failure, it does not raise)
         return PlanResult(False, f"planner raised {type(e).__name__}: {e}")
 
@@ -267,7 +267,7 @@ def _episode(env, seed, plan, params, render, planner_replan, paper_controllers)
     obs, info = env.reset(seed=seed)
     log = EpisodeLog(info, seed)
     replanner = None
-    hand_yaw = bool(getattr(u, "hand_yaw", False))
+    hand_yaw = u.hand_yaw
     if plan is None:
         res = plan_for(u.scenario, hand_yaw)
         if not res.success:

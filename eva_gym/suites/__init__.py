@@ -81,7 +81,7 @@ def _act_fn(policy) -> Callable[[np.ndarray], np.ndarray]:
     raise TypeError("policy: expected a callable obs -> action or an object with predict(obs, deterministic=True)")
 
 
-CRAWL_ID = "EvaCrawl-v0"
+CRAWL_ID = CRAWL_IDS[0]
 
 
 def evaluate(policy, suite: "str | Path | Iterable[SuiteTask]", *, n: int | None = None,
