@@ -23,10 +23,12 @@ Keys (``python -m benchmarks --only family``):
   (:func:`baselines.expert.rollout.failure_class`; ``missed_grasp`` there: a grasp missed or latched
   more than 2 cm off its planned point, and the goal not reached).
 - ``python -m benchmarks.family [--per-level N] [--workers W] [--costs NAME ...] [--final-hold S] [--expert
-  NAME=VALUE ...] [--servo [--yaw-hold]]``: the planner and expert figures alone with a planner variant
+  NAME=VALUE ...] [--servo [--yaw-hold] | --free-hand-tilt T]``: the planner and expert figures alone with a planner variant
   (optional cost families such as ``box_centre`` added, ``final_hold_min_s``) and an expert
   variant (ExpertParams fields, e.g. ``clock=true``; ``--servo``: the expert on the 8-entry action,
-  with the default planner; ``--yaw-hold``: with the servo tracker's single-support yaw hold),
+  with the default planner; ``--yaw-hold``: with the servo tracker's single-support yaw hold;
+  ``--free-hand-tilt torso``: the hand-yaw env with its free hands' grippers parallel to the
+  torso's z, as before 2026-12-21's levelling),
   as JSON: the levers of issue 21, measured by one command. ``--costs`` and ``--final-hold`` add to
   the hand-yaw expert's planner settings (or the default's with ``--servo``).
 - ``labelled_episodes_per_min`` (full only): ``baselines.expert.labelling.run`` on EvaCrawl-v1 (the hand-yaw expert) with 1
@@ -91,7 +93,8 @@ def env_figures(quick: bool) -> dict:
             "crawl_to_handrail_step_ratio": statistics.median([a / b for a, b in zip(same, r)])}
 
 
-def _task_figures(k: int, scenario, planner_params, expert_overrides, yaw_hold: bool, hand_yaw: bool) -> dict:
+def _task_figures(k: int, scenario, planner_params, expert_overrides, yaw_hold: bool, hand_yaw: bool,
+                  free_hand_tilt: str | None = None) -> dict:
     """One test task of :func:`family_figures`: planned, then executed (seed 1000 + k); plain data
     (a worker process returns it)."""
     from baselines.expert.perturb import StartKick
@@ -102,12 +105,17 @@ def _task_figures(k: int, scenario, planner_params, expert_overrides, yaw_hold: 
     t = time.perf_counter()
     res = plan_for(scenario, hand_yaw) if planner_params is None else plan_scenario(scenario, planner_params)
     plan_s = time.perf_counter() - t
+    if yaw_hold:
+        env_kwargs = {"tracker": JointServoTracker(hold_yaw_weight_m=1.0)}
+    else:
+        env_kwargs = {"hand_yaw": hand_yaw}
+        if free_hand_tilt is not None:
+            env_kwargs["tracker"] = JointServoTracker(free_hand_tilt=free_hand_tilt)
     if res.success or planner_params is None:  # the default planner's failure: rollout reports it
         m = rollout("EvaHandrail-v0", seed=1000 + k, scenario=scenario, wrappers=(StartKick,),
                     plan=res.plan if res.success else None,
                     params=expert_params(scenario, hand_yaw=hand_yaw, **(expert_overrides or {})),
-                    env_kwargs={"tracker": JointServoTracker(hold_yaw_weight_m=1.0)} if yaw_hold
-                    else {"hand_yaw": hand_yaw}).metrics
+                    env_kwargs=env_kwargs).metrics
     else:
         m = {"reached": False, "failure_class": "plan_failed", "final_error_m": float("nan")}
     return {"k": k, "plan_ok": bool(res.success), "plan_s": plan_s, "reached": bool(m["reached"]),
@@ -116,7 +124,8 @@ def _task_figures(k: int, scenario, planner_params, expert_overrides, yaw_hold: 
 
 
 def family_figures(per_level: int, planner_params=None, progress=None, expert_overrides=None,
-                   yaw_hold: bool = False, hand_yaw: bool = True, workers: int = 1) -> dict:
+                   yaw_hold: bool = False, hand_yaw: bool = True, workers: int = 1,
+                   free_hand_tilt: str | None = None) -> dict:
     """The planner's and the expert's figures on the first ``per_level`` test tasks of each level
     (the whole suite from 67 on);
     ``planner_params``: a PlannerParameters other than the default (e.g. an optional cost family
@@ -126,7 +135,10 @@ def family_figures(per_level: int, planner_params=None, progress=None, expert_ov
     ``JointServoTracker(hold_yaw_weight_m=1.0)``); ``hand_yaw`` (default): the hand-yaw expert, on
     an env with ``hand_yaw=True``, planned with ``planner_parameters(hand_yaw=True)`` unless
     ``planner_params`` is given (:data:`baselines.expert.rollout.HAND_YAW_EXPERT`); False: the
-    expert on the 8-entry action (the yaw about a single grip free). ``workers`` > 1: that many
+    expert on the 8-entry action (the yaw about a single grip free). ``free_hand_tilt``: the
+    hand-yaw env's tracker, ``JointServoTracker(free_hand_tilt=...)`` (None: the env's default,
+    "surface"; "torso": the tilt handed on from stance to stance, as before 2026-12-21's change).
+    ``workers`` > 1: that many
     processes, a task each at a time (each builds its own solvers: the planner's median time per
     task is then not the one-process figure). ``progress(k, n, line)`` after each task.
     ``family_expert_tasks``: per task, its index in the suite, level, whether it was reached, the
@@ -136,10 +148,13 @@ def family_figures(per_level: int, planner_params=None, progress=None, expert_ov
 
     if yaw_hold and hand_yaw:
         raise ValueError("family_figures: yaw_hold is the 8-entry action's tracker variant; pass hand_yaw=False with it")
+    if free_hand_tilt is not None and (yaw_hold or not hand_yaw):
+        raise ValueError("family_figures: free_hand_tilt is the hand-yaw env's tracker variant; pass hand_yaw=True with it")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"family_figures: workers: expected an integer >= 1, got {workers!r}")
     tasks = load_suite("test", 3 * per_level)
-    args = [(k, task.scenario, planner_params, expert_overrides, yaw_hold, hand_yaw) for k, task in enumerate(tasks)]
+    args = [(k, task.scenario, planner_params, expert_overrides, yaw_hold, hand_yaw, free_hand_tilt)
+            for k, task in enumerate(tasks)]
     rows = []
 
     def done(row):
@@ -224,7 +239,7 @@ def _expert_overrides(p, items) -> dict:
 
 def _run(argv=None) -> int:
     """``python -m benchmarks.family [--per-level N] [--costs NAME ...] [--final-hold S] [--expert
-    NAME=VALUE ...] [--servo [--yaw-hold]]``: the family figures with a planner variant (the optional cost
+    NAME=VALUE ...] [--servo [--yaw-hold] | --free-hand-tilt torso|surface]``: the family figures with a planner variant (the optional cost
     families added to the default list, a final hold) and an expert variant, printed as JSON."""
     import dataclasses
     import json
@@ -234,6 +249,7 @@ def _run(argv=None) -> int:
     from eva_gym.cli import ArgumentParser
     from eva_gym.cli import progress as bar
     from eva_gym.suites import TEST_SIZE
+    from eva_gym.trackers import FREE_HAND_TILTS
 
     p = ArgumentParser(prog=PROG, description=_run.__doc__.splitlines()[0])
     p.add_argument("--per-level", type=int, default=10, help="test tasks per level (default 10; 67: the whole suite)")
@@ -249,7 +265,12 @@ def _run(argv=None) -> int:
     p.add_argument("--servo", action="store_true",
                    help="the expert on the 8-entry action (DEFAULT_EXPERT, the default planner; the yaw about a single "
                         "grip free) instead of the hand-yaw expert")
+    p.add_argument("--free-hand-tilt", choices=FREE_HAND_TILTS, default=None,
+                   help="the hand-yaw env's tracker: JointServoTracker(free_hand_tilt=...) (default: the env's, "
+                        "'surface'; 'torso': as before 2026-12-21)")
     args = p.parse_args(argv)
+    if args.free_hand_tilt is not None and args.servo:
+        p.error("--free-hand-tilt: a variant of the hand-yaw env's tracker; leave out --servo")
     if args.yaw_hold and not args.servo:
         p.error("--yaw-hold: a variant of the 8-entry action's expert; add --servo")
     expert_over = _expert_overrides(p, args.expert)
@@ -271,12 +292,13 @@ def _run(argv=None) -> int:
         b.set_postfix_str(line, refresh=False)
 
     out = family_figures(args.per_level, prm, step, expert_over, args.yaw_hold, hand_yaw=not args.servo,
-                         workers=args.workers)
+                         workers=args.workers, free_hand_tilt=args.free_hand_tilt)
     b.close()
     out["planner_overrides"] = {k: list(v) if isinstance(v, tuple) else v for k, v in over.items()}
     out["expert_overrides"] = expert_over
     out["yaw_hold"] = args.yaw_hold
     out["hand_yaw"] = not args.servo
+    out["free_hand_tilt"] = args.free_hand_tilt or ("surface" if not args.servo else "torso")
     print(json.dumps(out, indent=1))
     return 0
 

@@ -112,9 +112,15 @@ class EvaHandrailEnv(gym.Env):
     but not its yaw about it, and this is what turns it (the torso's yaw against the hand is
     ``-psi``). Without it (the default, 8 entries) the yaw about a single grip is left free. The
     tracker must take the command (``command_yaw(psi)``, as :class:`JointServoTracker` does).
-    Measured 2026-12-21: the planner's expert on the first 30 ``test`` tasks of the family
-    reaches the goal on 12 of 30 without it and on 27 of 30 with it (with its own planner and
-    clock settings, :data:`baselines.expert.rollout.HAND_YAW_EXPERT`; results/family/README.md).
+    With ``hand_yaw=True`` the default tracker also levels a free hand's gripper to the surface
+    normal (``free_hand_tilt="surface"``), so the torso's roll and pitch, which the held hands
+    set, are reset at each latch instead of handed on from stance to stance: the yaw is
+    commanded, the tilt does not random-walk over a crawl.
+    Measured 2026-12-21 (StartKick, seed 1000 + k): the planner's expert reaches the goal on
+    12 of the first 30 ``test`` tasks of the family without either; on the 200 ``test`` tasks,
+    on 183 with the yaw command alone (0.83 on level 2) and on 199 with both (with its own
+    planner and clock settings, :data:`baselines.expert.rollout.HAND_YAW_EXPERT`;
+    results/family/README.md).
 
     ``p_bar`` and ``epsilon`` are ``RobotInfo.p_bar_B`` and ``workspace_half_extent_m``
     (robot.xml). A tracker follows the targets at the physics rate (default
@@ -217,7 +223,7 @@ class EvaHandrailEnv(gym.Env):
     | ``task`` | ``"pose"`` | ``"pose"`` or ``"reach"`` |
     | ``control_mode`` | ``"hand_target"`` | or ``"joint_torque"`` |
     | ``frame_skip`` | 20 | physics steps (1 ms) per env step |
-    | ``tracker`` | ``JointServoTracker()`` | a :class:`HandTracker` (hand_target mode only) |
+    | ``tracker`` | ``JointServoTracker()`` (with ``hand_yaw``: ``JointServoTracker(free_hand_tilt="surface")``) | a :class:`HandTracker` (hand_target mode only) |
     | ``hand_yaw`` | False | two more action entries, the hands' relative yaw (hand_target mode, a tracker with ``command_yaw``) |
     | ``progress_weight`` ... ``failure_weight`` | see :class:`RewardWeights` | reward weights (``collision_weight`` per N s) |
     | ``reset_noise_scale`` | 0 (0.15 for reach) | uniform +/- noise on the free arms' joints, rad (0 to 0.5); redrawn until free hands start > 2 capture distances from a rail |
@@ -369,7 +375,8 @@ class EvaHandrailEnv(gym.Env):
         """Whether actions 8 and 9 command the hands' relative yaw (``hand_yaw=True``)."""
         self._psi_cmd = np.zeros(2)
         if control_mode == "hand_target":
-            self.tracker = JointServoTracker() if tracker is None else tracker
+            self.tracker = (JointServoTracker(free_hand_tilt="surface" if hand_yaw else "torso")
+                            if tracker is None else tracker)
             if not self.tracker.per_physics_step and hasattr(self.tracker, "configure_model"):
                 self.tracker.configure_model(m, r)
             self.action_space = spaces.Box(-1.0, 1.0, (10,) if hand_yaw else (8,), np.float32)

@@ -398,7 +398,7 @@ def _spd_solve(A, y, u):
 
 @_jit
 def dls_ik(e, R, sites, p, hand_xmat, xaxis, xanchor, j0, j1, w, lam2, p_target, q, q_nom, lo, hi, max_e,
-           tilt_w, null_gain, out):
+           tilt_w, null_gain, level, out):
     """One damped-least-squares IK step per arm: joint references ``out`` (14,), see
     :class:`eva_gym.trackers.JointServoTracker` for the law.
 
@@ -406,7 +406,8 @@ def dls_ik(e, R, sites, p, hand_xmat, xaxis, xanchor, j0, j1, w, lam2, p_target,
     ``max_e``, and the tilt error); row 5 (the yaw task) is the caller's. The arms' Jacobians come
     from :func:`_arm_jacobian_B` (``xaxis``, ``xanchor``: MuJoCo's, the arms' first joint ids
     ``j0``, ``j1``); ``w`` (2, 6, 1) the task weights; ``hand_xmat`` (2, 9) the hands' rotation
-    matrices; ``lam2`` (6, 6) the damping ``lambda^2 I``. No allocation but three small buffers.
+    matrices; ``lam2`` (6, 6) the damping ``lambda^2 I``; ``level`` (2,): per arm, > 0 turns the
+    tilt task's target from the torso's z to the world z. No allocation but three small buffers.
     """
     J = np.empty((6, 7))
     A = np.empty((6, 6))
@@ -425,8 +426,15 @@ def dls_ik(e, R, sites, p, hand_xmat, xaxis, xanchor, j0, j1, w, lam2, p_target,
         # tilt task: the hand's z axis in the torso frame, (ax, ay, .) = R^T z_hand
         ax = _to_body(hand_xmat[i, 2], hand_xmat[i, 5], hand_xmat[i, 8], R, 0)
         ay = _to_body(hand_xmat[i, 2], hand_xmat[i, 5], hand_xmat[i, 8], R, 1)
-        e[i, 3] = ay * tilt_w
-        e[i, 4] = -ax * tilt_w
+        if level[i] > 0.0:
+            # toward the surface normal (world z), (bx, by, bz) = R^T z_W: the error a x b
+            az = _to_body(hand_xmat[i, 2], hand_xmat[i, 5], hand_xmat[i, 8], R, 2)
+            bx, by, bz = R[2, 0], R[2, 1], R[2, 2]
+            e[i, 3] = (ay * bz - az * by) * tilt_w
+            e[i, 4] = (az * bx - ax * bz) * tilt_w
+        else:
+            e[i, 3] = ay * tilt_w
+            e[i, 4] = -ax * tilt_w
         _arm_jacobian_B(J, R, sites[i], xaxis, xanchor, j0 if i == 0 else j1, w[i])
         for j in range(7):
             z[j] = null_gain * (q_nom[i, j] - q[7 * i + j])

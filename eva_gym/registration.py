@@ -23,8 +23,9 @@ IDS = {
 }
 CRAWL_IDS = ("EvaCrawl-v0", "EvaCrawl-v1")
 """The task family's ids (:mod:`eva_gym.crawl`): v1 adds the hands' relative-yaw commands to the
-action (``hand_yaw=True``, 10 entries: how a policy turns the torso about a single grip), the
-space in which the planner's expert reaches 183 of the 200 ``test`` tasks (0.83 on level 2;
+action (``hand_yaw=True``, 10 entries: how a policy turns the torso about a single grip; its
+default tracker also keeps a free hand level, ``free_hand_tilt="surface"``), the space in which
+the planner's expert reaches 199 of the 200 ``test`` tasks (0.985 / 1.00 / 1.00 per level;
 results/family/README.md)."""
 ENTRY_POINTS = {env_id: "eva_gym.crawl:EvaCrawlEnv" for env_id in CRAWL_IDS}
 """Ids whose entry point is not :data:`ENTRY_POINT` (the task family, :mod:`eva_gym.crawl`)."""

@@ -68,6 +68,10 @@ class HandTracker(Protocol):
         """
 
 
+FREE_HAND_TILTS = ("torso", "surface")
+"""What a free hand's gripper axis is kept parallel to (:class:`JointServoTracker`'s ``free_hand_tilt``)."""
+
+
 class JointServoTracker:
     """Default tracker: one damped-least-squares IK step per env step, joint PD servos in MuJoCo.
 
@@ -84,6 +88,18 @@ class JointServoTracker:
     Two held points alone leave the torso free to pitch about the line between the hands; the tilt
     task holds it. A latched hand cannot move, so its servo pushes the torso instead: that is how
     the robot crawls.
+
+    ``free_hand_tilt="surface"`` turns a *free* hand's gripper axis to the surface
+    normal (the world z) instead, a held hand's still to the torso's z: a hand latches with the
+    tilt it has, and a held hand then sets the torso's tilt, so with the default ("torso") each
+    latch hands the torso's tilt on to the next stance and the tilt random-walks over a crawl
+    (the planner's expert measured the torso pitched 0.035 -> 0.059 rad over three grasps on
+    a test task, its origin 2-3 cm below and beside the plan with its hands on their targets);
+    levelling the free hand resets it at every latch. Measured 2026-12-21 with the hand-yaw
+    expert on the 200 ``test`` tasks (StartKick, seed 1000 + k): 183 reached with "torso" (its 17
+    failures: 7 drift, 5 missed grasps, 3 collisions, a slip, a surface contact; each of the 17
+    reaches the goal with "surface"), 199 with "surface" (results/family/README.md). The env's
+    default tracker has it with ``hand_yaw=True``.
 
     Rotation about the gripper axis (the hand's *relative yaw* ``psi``, the twist about z of
     ``R_torso^T R_hand``) is not steered by default: its row of ``e`` is 0 (the step keeps it, the
@@ -138,7 +154,7 @@ class JointServoTracker:
                  null_gain: float = 0.5, max_error_m: float = 0.25, tilt_weight_m: float = 1.0,
                  hold_yaw_weight_m: float = 0.0, max_yaw_error_rad: float = 0.1,
                  hold_yaw_double_support: bool = False, yaw_command_weight_m: float = 1.0,
-                 yaw_damping_s: float = 0.1):
+                 yaw_damping_s: float = 0.1, free_hand_tilt: str = "torso"):
         for name, v in (("saturation_rad", saturation_rad), ("damping_s", damping_s),
                         ("ik_damping_m", ik_damping_m), ("max_error_m", max_error_m),
                         ("tilt_weight_m", tilt_weight_m), ("max_yaw_error_rad", max_yaw_error_rad)):
@@ -161,6 +177,10 @@ class JointServoTracker:
         self.yaw_damping_s = float(yaw_damping_s)
         self._yaw_cmd = [math.nan, math.nan]
         self._yaw_commanded = False  # whether either entry of _yaw_cmd is a number
+        if free_hand_tilt not in FREE_HAND_TILTS:
+            raise ValueError(f"JointServoTracker.free_hand_tilt: expected one of {list(FREE_HAND_TILTS)}, "
+                             f"got {free_hand_tilt!r}")
+        self.free_hand_tilt = free_hand_tilt
         self._model_id: int | None = None
 
     def servo_gains(self, robot: RobotInfo) -> tuple[np.ndarray, np.ndarray]:
@@ -222,6 +242,7 @@ class JointServoTracker:
         self._yaw_cmd = [math.nan, math.nan]
         self._yaw_commanded = False
         self._views = kernels.DataViews()
+        self._level = np.zeros(2)
 
     def _make_views(self, data) -> tuple:
         return (data.xmat[self._torso].reshape(3, 3), data.site_xpos[self._site_idx], data.xpos[self._torso],
@@ -237,9 +258,13 @@ class JointServoTracker:
         if self.hold_yaw_weight_m > 0.0 or self._yaw_commanded or self._yaw_on[0] or self._yaw_on[1]:
             self._yaw_task(data, R, latched)
         out = np.empty(14)
+        lv = self._level
+        if self.free_hand_tilt == "surface":
+            lv[0] = 0.0 if latched[0] else 1.0
+            lv[1] = 0.0 if latched[1] else 1.0
         kernels.dls_ik(self._e, R, sites, p, hand_xmat, xaxis, xanchor, self._j0[0], self._j0[1], self._w,
                        self._lam2, p_target_B, q, self._q_nom, self._lo, self._hi, self.max_error_m,
-                       self.tilt_weight_m, self.null_gain, out)
+                       self.tilt_weight_m, self.null_gain, lv, out)
         return out
 
     def command_yaw(self, psi_rad) -> None:

@@ -439,7 +439,9 @@ def test_family_benchmark_cli_refuses_bad_input(capsys):
                        (["--expert", "clock"], "--expert: expected NAME=VALUE (e.g. clock=true), got 'clock'"),
                        (["--expert", "clock_slow_m=x", "clock=true"], "--expert"),
                        (["--yaw-hold"], "--yaw-hold: a variant of the 8-entry action's expert; add --servo"),
-                       (["--workers", "0"], "--workers: expected an integer >= 1")):
+                       (["--workers", "0"], "--workers: expected an integer >= 1"),
+                       (["--free-hand-tilt", "world"], "--free-hand-tilt"),
+                       (["--servo", "--free-hand-tilt", "torso"], "--free-hand-tilt: a variant of the hand-yaw env's tracker")):
         refused(capsys, fam.main, fam.PROG, argv, says)
 
 
@@ -448,8 +450,8 @@ def test_family_figures_count_per_level_and_failure_class(monkeypatch):
     # test suite is level k % 3; tasks 1 and 5 (level 1, 2) fail, 5 because its plan failed
     import benchmarks.family as fam
 
-    def fake(k, scenario, planner_params, expert_overrides, yaw_hold, hand_yaw):
-        assert hand_yaw and not yaw_hold
+    def fake(k, scenario, planner_params, expert_overrides, yaw_hold, hand_yaw, free_hand_tilt):
+        assert hand_yaw and not yaw_hold and free_hand_tilt is None
         bad = {1: "drift", 5: "plan_failed"}
         return {"k": k, "plan_ok": k != 5, "plan_s": float(k), "reached": k not in bad,
                 "failure_class": bad.get(k), "final_error_m": 0.01 * k}
@@ -464,3 +466,5 @@ def test_family_figures_count_per_level_and_failure_class(monkeypatch):
     assert out["family_planner_solve_s"] == 2.5 and len(seen) == 6 and seen[1][2] == "level 1: drift"
     with pytest.raises(ValueError, match="workers"):
         fam.family_figures(1, workers=0)
+    with pytest.raises(ValueError, match="free_hand_tilt"):
+        fam.family_figures(1, hand_yaw=False, free_hand_tilt="torso")

@@ -811,3 +811,50 @@ def test_hand_yaw_env_passes_the_checkers():
     assert crawl.action_space.shape == (10,) and crawl.unwrapped.hand_yaw
     check_env(crawl.unwrapped, skip_render_check=True)
     assert gym.make("EvaCrawl-v0").action_space.shape == (8,)
+
+
+def _free_hand_axes_after_tilt(tracker, pitch=0.12, steps=25):
+    """Both hands free, the torso pitched by ``pitch`` (rad) at rest: each hand's gripper-axis angle
+    to the world z and to the torso's z after ``steps`` env steps at the nominal targets (rad, (2, 2))."""
+    from dataclasses import replace
+
+    from eva_gym.scenario import load_scenario
+
+    sc = load_scenario("along_rail")
+    sc = replace(sc, start=replace(sc.start, grasping=()))
+    env = gym.make("EvaHandrail-v0", scenario=sc, tracker=tracker)
+    u = env.unwrapped
+    env.reset(seed=0)
+    q = u.data.qpos.copy()
+    c, s = np.cos(pitch / 2), np.sin(pitch / 2)
+    w, x, y, z = q[3:7]
+    q[3:7] = (c * w - s * y, c * x + s * z, c * y + s * w, c * z - s * x)  # q * (rotation about the torso's y)
+    u.set_state(q, np.zeros(u.model.nv))
+    a = np.zeros(8, np.float32)
+    a[3] = a[7] = -1.0  # open: nothing is grasped
+    for _ in range(steps):
+        _, _, term, _, info = env.step(a)
+        assert not term, info["failure"]
+    R = u.data.xmat[u.torso_body_id].reshape(3, 3)
+    out = np.zeros((2, 2))
+    for i, h in enumerate(("left", "right")):
+        axis = u.data.xmat[u.model.body(f"{h}_link7").id].reshape(3, 3)[:, 2]
+        out[i] = np.arccos(np.clip(axis[2], -1, 1)), np.arccos(np.clip(axis @ R[:, 2], -1, 1))
+    return out, float(np.arccos(np.clip(R[2, 2], -1, 1)))
+
+
+def test_free_hands_level_to_the_surface_normal():
+    """free_hand_tilt="surface": a free gripper's axis turns to the world z (the surface normal)
+    whatever the torso's tilt; "torso" (the default): it stays parallel to the torso's z. The
+    hand-yaw env's default tracker levels (a hand then latches level, and does not hand the
+    torso's tilt on to the next stance)."""
+    torso, tilt_t = _free_hand_axes_after_tilt(JointServoTracker())
+    surface, tilt_s = _free_hand_axes_after_tilt(JointServoTracker(free_hand_tilt="surface"))
+    assert 0.08 < tilt_t and 0.08 < tilt_s  # the torso stays tilted (nothing held: no moment to right it)
+    assert np.all(torso[:, 1] < 0.02) and np.all(torso[:, 0] > 0.06)  # with the torso's z, not level
+    assert np.all(surface[:, 0] < 0.02) and np.all(surface[:, 1] > 0.06)  # level, against the torso's z
+    assert gym.make("EvaHandrail-v0", hand_yaw=True).unwrapped.tracker.free_hand_tilt == "surface"
+    assert gym.make("EvaCrawl-v1").unwrapped.tracker.free_hand_tilt == "surface"
+    assert gym.make("EvaHandrail-v0").unwrapped.tracker.free_hand_tilt == "torso"
+    with pytest.raises(ValueError, match="free_hand_tilt"):
+        JointServoTracker(free_hand_tilt="world")

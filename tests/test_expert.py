@@ -425,7 +425,7 @@ def test_hand_yaw_expert_commands_the_planned_yaw_and_crawls():
     """On an env with hand_yaw=True the expert (HAND_YAW_EXPERT, planner_parameters(hand_yaw=True))
     commands, in single support, the relative yaw that puts the torso at the planned yaw; it
     crawls along_rail (seeds 1000..1019 with StartKick: 1.00, the 8-entry expert 0.95; multi_rail
-    0.95 and 0.90; python -m benchmarks.expert --seeds 20)."""
+    1.00 and 0.90; python -m benchmarks.expert --seeds 20)."""
     from baselines.expert.rollout import HAND_YAW_EXPERT, expert_params, plan_for
     from eva_gym.env import HAND_YAW_RANGE_RAD
 

@@ -16,9 +16,9 @@ from eva_gym.scenario import HANDS
 from eva_gym.trackers import JointServoTracker
 
 
-def _visited_states(env_id="EvaHandrail-v0", n=40, seed=0):
+def _visited_states(env_id="EvaHandrail-v0", n=40, seed=0, **kwargs):
     """(env, list of (qpos, qvel, eq_active)) from random actions, resets on episode end."""
-    env = gym.make(env_id)
+    env = gym.make(env_id, **kwargs)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     u = env.unwrapped
@@ -31,7 +31,7 @@ def _visited_states(env_id="EvaHandrail-v0", n=40, seed=0):
     return env, out
 
 
-def _ik_reference(tr: JointServoTracker, model, data, robot, p_target_B):
+def _ik_reference(tr: JointServoTracker, model, data, robot, p_target_B, latched):
     """The DLS step of JointServoTracker written in numpy, as documented in its docstring."""
     torso = tr._torso
     R = data.xmat[torso].reshape(3, 3)
@@ -42,8 +42,12 @@ def _ik_reference(tr: JointServoTracker, model, data, robot, p_target_B):
         if n > tr.max_error_m:
             e[i, :3] *= tr.max_error_m / n
     axis_B = data.xmat[tr._hand_body][:, [2, 5, 8]] @ R
-    e[:, 3] = axis_B[:, 1] * tr.tilt_weight_m
-    e[:, 4] = -axis_B[:, 0] * tr.tilt_weight_m
+    for i in range(2):
+        # the tilt error: the rotation a x b taking the gripper axis a to its target b (torso frame),
+        # the torso's z, or the world z for a free hand with free_hand_tilt="surface"
+        z = np.array([0.0, 0.0, 1.0])
+        b = R.T @ z if tr.free_hand_tilt == "surface" and not latched[i] else z
+        e[i, 3:5] = np.cross(axis_B[i], b)[:2] * tr.tilt_weight_m
     out = np.zeros(14)
     jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     for i in range(2):
@@ -58,8 +62,9 @@ def _ik_reference(tr: JointServoTracker, model, data, robot, p_target_B):
     return out
 
 
-def test_dls_ik_matches_numpy_reference():
-    env, states = _visited_states()
+@pytest.mark.parametrize("free_hand_tilt", ["torso", "surface"])
+def test_dls_ik_matches_numpy_reference(free_hand_tilt):
+    env, states = _visited_states(tracker=JointServoTracker(free_hand_tilt=free_hand_tilt))
     u = env.unwrapped
     m, d, tr = u.model, u.data, u.tracker
     rng = np.random.default_rng(1)
@@ -70,8 +75,9 @@ def test_dls_ik_matches_numpy_reference():
         # targets inside the box and far outside it (the error clip)
         for scale in (0.05, 0.6):
             target = u._p_bar + rng.uniform(-scale, scale, (2, 3))
-            got = tr(m, d, target, u.latched)
-            ref = _ik_reference(tr, m, d, u.robot, target)
+            lat = rng.random(2) < 0.5  # both branches of the tilt task
+            got = tr(m, d, target, lat)
+            ref = _ik_reference(tr, m, d, u.robot, target, lat)
             worst = max(worst, float(np.abs(got - ref).max()))
     assert worst < 1e-12
 

@@ -68,9 +68,11 @@ HAND_YAW_EXPERT = {"clock": True, "replan": False, "grip_governor_fraction": 0.8
 (``hand_yaw=True``; the expert then commands the planned yaw in single support): the plan clock
 (waits for a due grasp, slows from 5 to 12 cm of torso lag, catches up at 2x), no local replan
 (its re-anchoring ratchets the reference back, results/family/README.md), the grip governor at
-0.8 of the rating. Measured on 2026-12-21 with :data:`HAND_YAW_PLANNER` (StartKick, seed 1000 + k,
-``python -m benchmarks.family --per-level 10``, ``python -m benchmarks.expert --seeds 20``):
-results/family/README.md has the table. Without the yaw command the clock cannot hold a late
+0.8 of the rating; the env's default tracker there keeps a free hand level
+(``JointServoTracker(free_hand_tilt="surface")``). Measured on 2026-12-21 with :data:`HAND_YAW_PLANNER`
+(StartKick, seed 1000 + k, ``python -m benchmarks.family --per-level 67 --workers 2``,
+``python -m benchmarks.expert --seeds 20``): 199 of the 200 ``test`` tasks reached;
+results/family/README.md has the tables. Without the yaw command the clock cannot hold a late
 grasp's point in the box (the torso turns 0.1-0.2 rad about one grip while it waits)."""
 
 HAND_YAW_PLANNER = {"costs": ("box_centre",), "final_hold_min_s": 0.5}
