@@ -78,7 +78,9 @@ def _steps_per_s(env, n: int, options=None) -> float:
 def env_figures(quick: bool) -> dict:
     crawl = gym.make("EvaCrawl-v0", level=[0, 1, 2])
     ref = gym.make("EvaHandrail-v0")
-    n_reset, n_step, rep = (20, 200, 3) if quick else (100, 1000, 5)
+    # short interleaved repeats, the median of their ratios: a shared machine's speed drifts
+    # over seconds, and each ratio compares two runs a fraction of a second apart
+    n_reset, n_step, rep = (20, 200, 3) if quick else (100, 300, 15)
     crawl_ms = _reset_ms(crawl, n_reset)
     ref_ms = _reset_ms(ref, n_reset)
     c, same, r = [], [], []

@@ -28,7 +28,9 @@ POOL_RAILS = 6
 """Rails the model holds; a task (drawn or passed in ``options``) may use up to this many."""
 RAIL_MAP_K = 4
 """Rail segments in the observation's rail map (the nearest ones to the torso)."""
-_PARK_Z_M = -50.0
+_PARK_A_M = (100.0, 0.0, -5.0)
+_PARK_STEP_M = (3.0, 0.0, 0.0)
+"""Where an unused pool rail is parked: rail i from _PARK_A_M + i * _PARK_STEP_M, 1 m along x."""
 _STANCHION_HALF_HEIGHT_M = 0.1
 """Stanchions are boxes of a fixed height whose top meets the rail axis; the part below the
 surface plane is hidden by it and no robot geom reaches there (their size never changes: only
@@ -177,7 +179,8 @@ class EvaCrawlEnv(EvaHandrailEnv):
             if i < len(sc.handrails):
                 a, b = sc.handrails[i].endpoints_W(sc.surface)
             else:
-                a, b = np.array([100.0 + 3 * i, 0.0, _PARK_Z_M]), np.array([101.0 + 3 * i, 0.0, _PARK_Z_M])
+                a = np.asarray(_PARK_A_M) + i * np.asarray(_PARK_STEP_M)
+                b = a + np.array([1.0, 0.0, 0.0])
             half = 0.5 * float(np.linalg.norm(b - a))
             body = m.geom_bodyid[g]
             m.body_pos[body] = 0.5 * (a + b)

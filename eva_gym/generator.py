@@ -27,12 +27,13 @@ where a rail runs under the torso's path, at :func:`eva_gym.scene.torso_floor_z`
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from eva_gym.reach import BOX_MARGIN_M, goal_graspables, graspables_in_box, start_holds
+from eva_gym.reach import BOX_MARGIN_M, goal_graspables, graspables_in_box, rails_meet_boxes, start_holds
 from eva_gym.robot import RobotInfo, robot_info, rpy_to_matrix, wrap_angle
 from eva_gym.scenario import Handrail, Pose, Scenario, ScenarioError, Surface, Weights
 from eva_gym.scene import torso_floor_z
@@ -111,10 +112,19 @@ def screen(sc: Scenario, robot: RobotInfo) -> str:
     o0 = robot.torso_position_W(sc.start, sc.surface)
     og = robot.torso_position_W(sc.goal, sc.surface)
     y0, yg = sc.start.yaw, sc.start.yaw + wrap_angle(sc.goal.yaw - sc.start.yaw)
-    for s in np.linspace(0.0, 1.0, PATH_SAMPLES)[1:-1]:
-        R = rpy_to_matrix((0.0, 0.0, y0 + s * (yg - y0)))
-        if not any(graspables_in_box(sc, robot, o0 + s * (og - o0), R, BOX_MARGIN_M).values()):
-            return f"at {s:.0%} of the straight path no rail meets either hand's box"
+    s = np.linspace(0.0, 1.0, PATH_SAMPLES)[1:-1]
+    if sc.surface.graspable:  # the grasp plane too: pose by pose
+        ok = [any(graspables_in_box(sc, robot, o0 + x * (og - o0), rpy_to_matrix((0.0, 0.0, y0 + x * (yg - y0))),
+                                    BOX_MARGIN_M).values()) for x in s]
+    else:
+        yaw = y0 + s * (yg - y0)
+        c, si = np.cos(yaw), np.sin(yaw)
+        Rs = np.zeros((len(s), 3, 3))
+        Rs[:, 0, 0], Rs[:, 0, 1], Rs[:, 1, 0], Rs[:, 1, 1], Rs[:, 2, 2] = c, -si, si, c, 1.0
+        ok = rails_meet_boxes(sc, robot, o0 + s[:, None] * (og - o0), Rs, BOX_MARGIN_M)
+    for x, good in zip(s, ok):
+        if not good:
+            return f"at {x:.0%} of the straight path no rail meets either hand's box"
     return ""
 
 
@@ -192,6 +202,8 @@ def _propose(rng: np.random.Generator, seed: int, level: int, rb: RobotInfo) -> 
     floor = torso_floor_z(sc, rb)
     if np.isfinite(floor):
         z = lambda p: round(max(rb.nominal_torso_z(surface, *p.xy), floor + 0.005), 4)  # noqa: E731
-        sc = sc.replace(start=Pose((*start.position, z(start)), start.rpy, start.grasping),
-                        goal=Pose((*goal.position, z(goal)), goal.rpy))
+        # built like the rest of the task (the constructor, as above; Scenario.replace would
+        # validate it all again through from_dict, a third of a draw's time)
+        sc = dataclasses.replace(sc, start=Pose((*start.position, z(start)), start.rpy, start.grasping),
+                                 goal=Pose((*goal.position, z(goal)), goal.rpy))
     return sc

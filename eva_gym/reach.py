@@ -56,7 +56,29 @@ def box_intervals(A_W, B_W, o_W, R, p_bar_B, eps) -> tuple[np.ndarray, np.ndarra
     # (inside: an interval far wider than [0, 1]; outside: one far from it)
     d = np.where(np.abs(d) < 1e-12, 1e-12, d)
     u, v = (-eps - r0) / d, (eps - r0) / d
-    return np.maximum(np.minimum(u, v).max(axis=1), 0.0), np.minimum(np.maximum(u, v).min(axis=1), 1.0)
+    return np.maximum(np.minimum(u, v).max(axis=-1), 0.0), np.minimum(np.maximum(u, v).min(axis=-1), 1.0)
+
+
+def rails_meet_boxes(scenario: Scenario, robot: RobotInfo, O_W, Rs, margin_m: float = 0.0) -> np.ndarray:
+    """Per torso pose k (origins ``O_W`` (K, 3), rotations ``Rs`` (K, 3, 3)), whether some rail
+    meets either hand's Eq. 13 box (shrunk by ``margin_m``): :func:`graspables_in_box`'s rails for
+    K poses in one batch (the surface's grasp plane is not tested), (K,) bool."""
+    eps = np.asarray(robot.workspace_half_extent_m, float) - margin_m
+    A, B = rail_axes(scenario)
+    O_W, Rs = np.asarray(O_W, float), np.asarray(Rs, float)
+    if not len(A):
+        return np.zeros(len(O_W), bool)
+    r = np.einsum("knj,kji->kni", A[None, :, :] - O_W[:, None, :], Rs)  # R_k^T (a - o_k), (K, n, 3)
+    d = np.einsum("nj,kji->kni", B - A, Rs)
+    d = np.where(np.abs(d) < 1e-12, 1e-12, d)
+    out = np.zeros(len(O_W), bool)
+    for h in HANDS:
+        r0 = r - robot.p_bar_B[h]
+        u, v = (-eps - r0) / d, (eps - r0) / d
+        lo = np.maximum(np.minimum(u, v).max(axis=-1), 0.0)
+        hi = np.minimum(np.maximum(u, v).min(axis=-1), 1.0)
+        out |= (lo <= hi).any(axis=1)
+    return out
 
 
 def box_interval(a_W, b_W, o_W, R, p_bar_B, eps) -> tuple[float, float] | None:

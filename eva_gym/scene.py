@@ -8,6 +8,7 @@ tracking camera. Geometry of the rails is documented in assets/eva_humanoid/READ
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -175,23 +176,26 @@ radius plus this (lateral sway and yaw) of the straight start-to-goal path, m.""
 
 
 def _segment_distance_2d(p0, p1, q0, q1) -> float:
-    """Shortest distance between the segments p0-p1 and q0-q1 in the plane, m."""
-    p0, p1, q0, q1 = (np.asarray(v, float)[:2] for v in (p0, p1, q0, q1))
+    """Shortest distance between the segments p0-p1 and q0-q1 in the plane, m (scalar arithmetic:
+    the generator calls it for every rail of every draw)."""
+    (p0x, p0y), (p1x, p1y), (q0x, q0y), (q1x, q1y) = ((float(v[0]), float(v[1])) for v in (p0, p1, q0, q1))
 
-    def point_seg(x, a, b):
-        ab = b - a
-        t = 0.0 if ab @ ab < 1e-18 else float(np.clip((x - a) @ ab / (ab @ ab), 0.0, 1.0))
-        return float(np.linalg.norm(x - a - t * ab))
+    def point_seg(x, y, ax, ay, bx, by):
+        abx, aby = bx - ax, by - ay
+        n2 = abx * abx + aby * aby
+        t = 0.0 if n2 < 1e-18 else min(max(((x - ax) * abx + (y - ay) * aby) / n2, 0.0), 1.0)
+        return math.hypot(x - ax - t * abx, y - ay - t * aby)
 
-    d1, d2 = p1 - p0, q1 - q0
-    cross = d1[0] * d2[1] - d1[1] * d2[0]
+    d1x, d1y, d2x, d2y = p1x - p0x, p1y - p0y, q1x - q0x, q1y - q0y
+    cross = d1x * d2y - d1y * d2x
     if abs(cross) > 1e-12:  # proper crossing?
-        w = q0 - p0
-        t = (w[0] * d2[1] - w[1] * d2[0]) / cross
-        u = (w[0] * d1[1] - w[1] * d1[0]) / cross
+        wx, wy = q0x - p0x, q0y - p0y
+        t = (wx * d2y - wy * d2x) / cross
+        u = (wx * d1y - wy * d1x) / cross
         if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
             return 0.0
-    return min(point_seg(p0, q0, q1), point_seg(p1, q0, q1), point_seg(q0, p0, p1), point_seg(q1, p0, p1))
+    return min(point_seg(p0x, p0y, q0x, q0y, q1x, q1y), point_seg(p1x, p1y, q0x, q0y, q1x, q1y),
+               point_seg(q0x, q0y, p0x, p0y, p1x, p1y), point_seg(q1x, q1y, p0x, p0y, p1x, p1y))
 
 
 def rails_under_torso(scenario: Scenario, robot: RobotInfo) -> list[int]:

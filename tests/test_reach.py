@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from eva_gym import ScenarioError, load_scenario
-from eva_gym.reach import (BOX_MARGIN_M, box_interval, goal_graspables, goal_unreachable, start_holds,
-                           start_qpos)
+from eva_gym.reach import (BOX_MARGIN_M, box_interval, goal_graspables, goal_unreachable, graspables_in_box,
+                           rails_meet_boxes, start_holds, start_qpos)
 from eva_gym.robot import robot_info, rpy_to_matrix
 from eva_gym.scene import RAIL_CLEARANCE_M, RAIL_RADIUS_M, build_scene, rails_under_torso, torso_floor_z
 
@@ -15,6 +15,24 @@ def _sites(scene, qpos):
     d.qpos[:] = qpos
     mujoco.mj_kinematics(scene.model, d)
     return {h: d.site_xpos[scene.model.site(f"{h}_grasp_site").id].copy() for h in ("left", "right")}
+
+
+def test_batched_box_test_agrees_with_the_per_pose_one():
+    # rails_meet_boxes (the generator's screen, K poses at once) against graspables_in_box pose by
+    # pose, on drawn layouts and random torso poses around their starts (both answers occur)
+    from eva_gym.generator import generate
+
+    rb, rng, seen = robot_info(), np.random.default_rng(0), set()
+    for seed in range(12):
+        sc = generate(seed, seed % 3)
+        o0 = rb.torso_position_W(sc.start, sc.surface)
+        O = o0 + rng.uniform(-0.4, 0.4, (40, 3)) * [1, 1, 0.3]
+        Rs = np.stack([rpy_to_matrix((0.0, 0.0, y)) for y in rng.uniform(-np.pi, np.pi, 40)])
+        got = rails_meet_boxes(sc, rb, O, Rs, BOX_MARGIN_M)
+        want = [any(graspables_in_box(sc, rb, o, R, BOX_MARGIN_M).values()) for o, R in zip(O, Rs)]
+        assert got.tolist() == want
+        seen |= set(want)
+    assert seen == {True, False}
 
 
 def test_box_interval_is_exact():
