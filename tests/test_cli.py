@@ -252,6 +252,12 @@ def test_demos_cli_refuses_bad_input_and_never_replaces_a_dataset(tmp_path, caps
                        (["--workers", "2"], "--workers / --address: only for --env EvaCrawl-v0 or EvaCrawl-v1")):
         refused(capsys, demos.main, demos.PROG, argv, says)  # the datasets root: MINARI_DATASETS_PATH
     assert snapshot(tmp_path) == before
+    # python -m baselines.demos (issue 21's name for it) is the same command, under its own name
+    r = subprocess.run([sys.executable, "-m", "baselines.demos", "--root", str(root), "--out", "eva/keep-v0",
+                        "--episodes", "1"], capture_output=True, text=True, cwd=tmp_path, timeout=120,
+                       env={**os.environ, "MUJOCO_GL": "egl"})
+    assert r.returncode == 2 and r.stderr.startswith(f"{demos.PROG}: error: ") and "--overwrite" in r.stderr, r.stderr
+    assert snapshot(tmp_path) == before
 
 
 def test_collect_refuses_an_existing_dataset_and_an_interrupted_overwrite_keeps_it(tmp_path, monkeypatch):

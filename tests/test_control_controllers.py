@@ -297,3 +297,12 @@ def test_paper_hand_tracker_servo_stance_is_the_envs_servo():
         PaperHandTracker(latched_law="pd")
     with pytest.raises(ValueError, match="ik_posture"):
         PaperHandTracker(ik_posture=True)
+    # free_hand_tilt: the posture's servo levels free grippers (JointServoTracker's option, tested
+    # in tests/test_env.py); it acts through ik_posture only, and is refused without it
+    tr3 = PaperHandTracker(latched_law="servo", ik_posture=True, free_hand_tilt="surface")
+    tr3.reset(m, d, sc.robot)
+    assert tr3._servo.free_hand_tilt == "surface" and tr2._servo.free_hand_tilt == "torso"
+    for kw in ({"latched_law": "servo", "free_hand_tilt": "surface"},
+               {"latched_law": "servo", "ik_posture": True, "free_hand_tilt": "world"}):
+        with pytest.raises(ValueError, match="free_hand_tilt"):
+            PaperHandTracker(**kw)

@@ -319,13 +319,16 @@ class PaperHandTracker:
     hand position alone, so the gripper's tilt is left to the null space; a hand that latches
     tilted (10-11 deg against the servo's 0.1-0.4 deg, measured on along_rail) is then welded
     tilted, and the stance servo's tilt task turns the torso against it. The servo's reference
-    keeps the gripper axis parallel to the torso z.
+    keeps the gripper axis parallel to the torso z, or, with ``free_hand_tilt="surface"``, a free
+    gripper's axis along the surface normal (:class:`eva_gym.trackers.JointServoTracker`'s
+    option of that name: a hand then latches level, and the torso's tilt is not handed on from
+    stance to stance).
     """
 
     per_physics_step = True
 
     def __init__(self, params: ControllerParams | None = None, latched_law: str = "eq37",
-                 velocity_feedforward: bool = False, ik_posture: bool = False) -> None:
+                 velocity_feedforward: bool = False, ik_posture: bool = False, free_hand_tilt: str = "torso") -> None:
         self.params = ControllerParams() if params is None else params
         if latched_law not in LAWS + ("servo",):
             raise ValueError(f"latched_law: expected one of {LAWS + ('servo',)}, got {latched_law!r}")
@@ -334,6 +337,14 @@ class PaperHandTracker:
         if ik_posture and latched_law != "servo":
             raise ValueError("ik_posture: needs latched_law='servo' (the servo's IK gives the posture)")
         self.ik_posture = bool(ik_posture)
+        from eva_gym.trackers import FREE_HAND_TILTS
+
+        if free_hand_tilt not in FREE_HAND_TILTS:
+            raise ValueError(f"free_hand_tilt: expected one of {list(FREE_HAND_TILTS)}, got {free_hand_tilt!r}")
+        if free_hand_tilt != "torso" and not self.ik_posture:
+            raise ValueError("free_hand_tilt: needs latched_law='servo' and ik_posture=True (the servo's IK posture "
+                             "carries the tilt to the free arms)")
+        self.free_hand_tilt = free_hand_tilt
         self._free: TrackingController | None = None
         self._held: TrackingController | None = None
         self._servo = None
@@ -349,7 +360,7 @@ class PaperHandTracker:
         if self.latched_law == "servo":
             from eva_gym.trackers import JointServoTracker
 
-            self._servo = self._servo or JointServoTracker()
+            self._servo = self._servo or JointServoTracker(free_hand_tilt=self.free_hand_tilt)
             self._servo.prepare(model, data, robot)
             self._kp, self._kd = self._servo.servo_gains(robot)
             self._qadr = np.concatenate([robot.qpos_adr[h] for h in HANDS])

@@ -59,7 +59,10 @@ hand lags the servo's: a longer swing lead; its grasps latch a few degrees tilte
 steady stance error: a wider integrator and a later replan). Chosen on seed 0 of both crawl tasks
 with the former per-name sets. On top of DEFAULT_EXPERT, seed 0: multi_rail reaches the goal,
 along_rail ends 4.2 cm off (drift); no stance gain tried (0.4, 0.45, 0.5, with or without
-unloading) reached it on both (0.5: along_rail yes, multi_rail a collision)."""
+unloading) reached it on both (0.5: along_rail yes, multi_rail a collision). Success on seeds
+1000..1019: 0.40 / 0.65 (along_rail / multi_rail) with the tracker's free grippers parallel to the
+torso z, 1.00 / 0.85 with them levelled (:func:`paper_tracker`'s default since 2026-12-21;
+results/expert/README.md)."""
 
 
 HAND_YAW_EXPERT = {"clock": True, "replan": False, "grip_governor_fraction": 0.8, "clock_catchup": 2.0,
@@ -95,13 +98,15 @@ def planner_parameters(hand_yaw: bool = False):
     return dataclasses.replace(prm, costs=costs, final_hold_min_s=HAND_YAW_PLANNER["final_hold_min_s"])
 
 
-def paper_tracker():
+def paper_tracker(free_hand_tilt: str = "surface"):
     """The paper's controllers as the env's tracker, as the crawl uses them: eq37 (kp 100, kd 20,
-    null-space kps 100, kds 20) on free hands, with the servo IK's posture in the null space, and
+    null-space kps 100, kds 20) on free hands, with the servo IK's posture in the null space (its
+    free grippers level: ``free_hand_tilt="surface"``; "torso", the posture before 2026-12-21), and
     the env's joint servo on held hands (:class:`baselines.control.controllers.PaperHandTracker`)."""
     from baselines.control.controllers import ControllerParams, PaperHandTracker
 
-    return PaperHandTracker(ControllerParams(kps=100.0, kds=20.0), latched_law="servo", ik_posture=True)
+    return PaperHandTracker(ControllerParams(kps=100.0, kds=20.0), latched_law="servo", ik_posture=True,
+                            free_hand_tilt=free_hand_tilt)
 
 
 def expert_params(task=None, paper_controllers: bool = False, hand_yaw: bool = False, **overrides) -> ExpertParams:
