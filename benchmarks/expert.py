@@ -12,8 +12,11 @@ attempted in those episodes, not refused before solving for a schedule mismatch,
 that solved), planner_replan_executed_success_rate / planner_replan_executed_time_s (issue 23: every
 planner replan the expert tries from the states it visits, in the pushed episodes and in unpushed
 ones; the time is IPOPT's, median, p95 and the number of tries, failed tries included),
-expert_episode_wall_s, and (full) expert_success_rate_paper_controllers: the same
-seeds with the paper's controllers as the env's tracker (baselines.expert.rollout.paper_tracker).
+expert_episode_wall_s, and (full, or ``--paper``) expert_success_rate_paper_controllers: the same
+seeds with the paper's controllers as the env's tracker (baselines.expert.rollout.paper_tracker),
+and expert_success_rate_paper_controllers_hand_yaw: with them under the hand-yaw expert (the env's
+``hand_yaw=True``; the held hand's yaw command goes to the tracker's stance servo), each with its
+failure classes.
 Starts are perturbed with baselines.expert.perturb.StartKick (random torso twist within 1 cm/s, 0.01 rad/s).
 quick: 5 seeds, no push study; full: 20 seeds (1000..1019) and the push study. The one expert set
 (baselines.expert.rollout.DEFAULT_EXPERT) was chosen on these seeds: they are no longer held out.
@@ -22,7 +25,7 @@ expert_success_rate_hand_yaw (and expert_failure_classes_hand_yaw): the same see
 expert (the env's ``hand_yaw=True``: the planned yaw commanded in single support; planned with
 baselines.expert.rollout.planner_parameters(hand_yaw=True), settings HAND_YAW_EXPERT).
 
-    python -m benchmarks.expert [--full] [--scenario FILE.yaml ...] [--seeds N]
+    python -m benchmarks.expert [--full] [--scenario FILE.yaml ...] [--seeds N] [--seed0 S] [--paper]
 
 ``--scenario`` adds tasks (any Scenario file, run in EvaHandrail-v0 with ``scenario=``): each is
 planned in process (baselines.expert.rollout.plan_for) and run with the same expert settings as the
@@ -67,8 +70,8 @@ def tasks(scenario_files=()) -> dict:
     return out
 
 
-def run(quick: bool, scenario_files=(), n_seeds: int | None = None) -> dict:
-    seeds = range(SEED0, SEED0 + (n_seeds or (5 if quick else 20)))
+def run(quick: bool, scenario_files=(), n_seeds: int | None = None, paper: bool = False, seed0: int = SEED0) -> dict:
+    seeds = range(seed0, seed0 + (n_seeds or (5 if quick else 20)))
     out = {k: {} for k in ("expert_success_rate", "expert_final_error_m", "expert_final_yaw_error_rad",
                            "expert_max_grasp_point_error_m", "expert_slip_free_rate", "expert_episode_wall_s",
                            "expert_contact_impulse_Ns", "expert_failure_classes", "expert_success_rate_hand_yaw",
@@ -80,7 +83,10 @@ def run(quick: bool, scenario_files=(), n_seeds: int | None = None) -> dict:
         out["planner_replan_executed_success_rate"] = {}
         out["planner_replan_executed_time_s"] = {}
         out["expert_push_success_rate_noreplan"] = {}
-        out["expert_success_rate_paper_controllers"] = {}
+    if paper or not quick:
+        for k in ("expert_success_rate_paper_controllers", "expert_failure_classes_paper_controllers",
+                  "expert_success_rate_paper_controllers_hand_yaw", "expert_failure_classes_paper_controllers_hand_yaw"):
+            out[k] = {}
     for key, (env_id, scen) in tasks(scenario_files).items():
         t0 = time.perf_counter()
         ms, rate = _rate(env_id, scen, seeds, (StartKick,))
@@ -112,8 +118,12 @@ def run(quick: bool, scenario_files=(), n_seeds: int | None = None) -> dict:
                 if times else {"median": float("nan"), "p95": float("nan"), "tries": 0})
             _, out["expert_push_success_rate_noreplan"][key] = _rate(env_id, scen, seeds, (StartKick, TorsoPush),
                                                                      replan=False)
-            _, out["expert_success_rate_paper_controllers"][key] = _rate(env_id, scen, seeds, (StartKick,),
-                                                                         paper_controllers=True)
+        if paper or not quick:
+            for suffix, hy in (("", False), ("_hand_yaw", True)):
+                ms_c, out[f"expert_success_rate_paper_controllers{suffix}"][key] = _rate(
+                    env_id, scen, seeds, (StartKick,), paper_controllers=True, hand_yaw=hy)
+                out[f"expert_failure_classes_paper_controllers{suffix}"][key] = dict(
+                    Counter(m["failure_class"] for m in ms_c if m["failure_class"]))
     return out
 
 
@@ -123,11 +133,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.expert", description="The expert baseline's benchmark.")
     ap.add_argument("--full", action="store_true", help="20 seeds and the push study (default: 5 seeds)")
     ap.add_argument("--scenario", nargs="*", default=(), metavar="FILE", help="more tasks: Scenario YAML files")
-    ap.add_argument("--seeds", type=int, default=None, help="number of seeds from 1000 (default 5 or 20 with --full)")
+    ap.add_argument("--seeds", type=int, default=None, help="number of seeds (default 5 or 20 with --full)")
+    ap.add_argument("--seed0", type=int, default=SEED0, help=f"the first seed (default {SEED0})")
+    ap.add_argument("--paper", action="store_true",
+                    help="also the paper's controllers as the tracker, with the 8-entry and the hand-yaw expert (in --full too)")
     a = ap.parse_args(argv)
     if a.seeds is not None and a.seeds < 1:
         ap.error(f"--seeds: expected an integer >= 1, got {a.seeds}")
-    print(json.dumps(run(not a.full, a.scenario, a.seeds), indent=1, default=float))
+    if a.seed0 < 0:
+        ap.error(f"--seed0: expected an integer >= 0, got {a.seed0}")
+    print(json.dumps(run(not a.full, a.scenario, a.seeds, a.paper, a.seed0), indent=1, default=float))
     return 0
 
 

@@ -451,6 +451,16 @@ def test_family_benchmark_cli_refuses_bad_input(capsys):
         refused(capsys, fam.main, fam.PROG, argv, says)
 
 
+def test_expert_benchmark_cli_refuses_bad_seeds(capsys):
+    import benchmarks.expert as be
+
+    for argv, says in ((["--seeds", "0"], "--seeds: expected an integer >= 1"),
+                       (["--seed0", "-1"], "--seed0: expected an integer >= 0")):
+        with pytest.raises(SystemExit) as e:
+            be.main(argv)
+        assert e.value.code == 2 and says in capsys.readouterr().err
+
+
 def test_family_figures_count_per_level_and_failure_class(monkeypatch):
     # the aggregation over tasks (a stand-in for the per-task plan and rollout): task k of the
     # test suite is level k % 3; tasks 1 and 5 (level 1, 2) fail, 5 because its plan failed

@@ -306,3 +306,12 @@ def test_paper_hand_tracker_servo_stance_is_the_envs_servo():
                {"latched_law": "servo", "ik_posture": True, "free_hand_tilt": "world"}):
         with pytest.raises(ValueError, match="free_hand_tilt"):
             PaperHandTracker(**kw)
+    # command_yaw (the env's hand_yaw action): a held hand is the stance servo's, so the command is
+    # its, and the next call runs the servo's IK step again; refused when held hands are not the servo's
+    tr3(m, d, t2, left_only)
+    assert tr3._q_ref is not None
+    tr3.command_yaw([0.1, float("nan")])
+    assert tr3._servo._yaw_cmd[0] == 0.1 and tr3._q_ref is None
+    assert np.allclose(tr3.relative_yaw(d), servo.relative_yaw(d))
+    with pytest.raises(ValueError, match="latched_law"):
+        PaperHandTracker().command_yaw([0.0, 0.0])

@@ -239,6 +239,18 @@ def test_expert_with_the_papers_controllers_reaches_the_goal(plans):
         rollout(env=gym.make("EvaHandrail-v0"), paper_controllers=True)
 
 
+def test_hand_yaw_expert_on_the_papers_controllers_crawls():
+    # the paper's eq37 on free hands under the hand-yaw expert: the held hand's yaw command goes to
+    # the tracker's stance servo (seeds 1000..1019 with StartKick: along_rail and multi_rail 20/20;
+    # python -m benchmarks.expert --seeds 20 --paper)
+    res = rollout("EvaHandrail-v0", seed=1000, wrappers=(StartKick,), paper_controllers=True, env_kwargs={"hand_yaw": True})
+    m = res.metrics
+    assert m["tracker"] == "PaperHandTracker" and m["success"], m["failure_class"]
+    a, lat = np.array(res.log["action"]), np.array(res.log["latched"])
+    single = lat[:, 0] ^ lat[:, 1]
+    assert a.shape[1] == 10 and np.abs(a[single][:, 8:]).max() > 0.01  # the yaw was commanded
+
+
 # ---------------------------------------------------------------- any task (issue 21, item 6)
 def test_expert_settings_depend_on_the_task_not_its_name():
     from baselines.expert.rollout import expert_params

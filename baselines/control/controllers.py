@@ -323,6 +323,9 @@ class PaperHandTracker:
     gripper's axis along the surface normal (:class:`eva_gym.trackers.JointServoTracker`'s
     option of that name: a hand then latches level, and the torso's tilt is not handed on from
     stance to stance).
+
+    :meth:`command_yaw` takes the env's ``hand_yaw`` action (with ``latched_law="servo"``): a hand
+    holding alone is the stance servo's, whose IK steers its relative yaw.
     """
 
     per_physics_step = True
@@ -374,6 +377,26 @@ class PaperHandTracker:
         self._t_last = 0.0
         self._v_ff = np.zeros((len(HANDS), 3))
         self._q_ref = None
+
+    def command_yaw(self, psi_rad) -> None:
+        """The env's ``hand_yaw`` command (:meth:`eva_gym.trackers.JointServoTracker.command_yaw`):
+        a hand holding alone is the servo's (``latched_law="servo"``), so its relative yaw is
+        steered by the servo's IK; refused with another ``latched_law``."""
+        if self.latched_law != "servo":
+            raise ValueError(f"PaperHandTracker.command_yaw: needs latched_law='servo' (a held hand's yaw is the "
+                             f"servo's task), got latched_law={self.latched_law!r}")
+        if self._servo is None:
+            from eva_gym.trackers import JointServoTracker
+
+            self._servo = JointServoTracker(free_hand_tilt=self.free_hand_tilt)
+        self._servo.command_yaw(psi_rad)
+        self._q_ref = None  # the servo's IK step again with the command (once per env step, as the env's servo)
+
+    def relative_yaw(self, data) -> np.ndarray:
+        """Each hand's relative yaw (2,), rad (:meth:`eva_gym.trackers.JointServoTracker.relative_yaw`)."""
+        if self._servo is None:
+            raise RuntimeError("PaperHandTracker.relative_yaw: needs latched_law='servo' and a reset")
+        return self._servo.relative_yaw(data)
 
     def _torso(self, ctrl: TrackingController, data, hands: tuple[str, ...], P, V, q_rest) -> np.ndarray:
         """``ctrl``'s torques (all actuators) for these hands' torso-frame targets, their rows of

@@ -61,7 +61,9 @@ with the former per-name sets. On top of DEFAULT_EXPERT, seed 0: multi_rail reac
 along_rail ends 4.2 cm off (drift); no stance gain tried (0.4, 0.45, 0.5, with or without
 unloading) reached it on both (0.5: along_rail yes, multi_rail a collision). Success on seeds
 1000..1019: 0.40 / 0.65 (along_rail / multi_rail) with the tracker's free grippers parallel to the
-torso z, 1.00 / 0.85 with them levelled (:func:`paper_tracker`'s default since 2026-12-21;
+torso z, 1.00 / 0.85 with them levelled (:func:`paper_tracker`'s default since 2026-12-21), and
+1.00 / 1.00 under the hand-yaw expert (``env_kwargs={"hand_yaw": True}``; 1.00 / 1.00 on seeds
+2000..2019 too: ``python -m benchmarks.expert --seeds 20 --paper [--seed0 2000]``,
 results/expert/README.md)."""
 
 
