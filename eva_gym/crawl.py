@@ -30,7 +30,10 @@ RAIL_MAP_K = 4
 """Rail segments in the observation's rail map (the nearest ones to the torso)."""
 _PARK_A_M = (100.0, 0.0, -5.0)
 _PARK_STEP_M = (3.0, 0.0, 0.0)
-"""Where an unused pool rail is parked: rail i from _PARK_A_M + i * _PARK_STEP_M, 1 m along x."""
+"""Where an unused pool rail is parked: rail i from _PARK_A_M + i * _PARK_STEP_M, 1 m along x,
+under the surface and far from any task. Measured 2026-12-21 (raw mj_step, along_rail, EvaCrawl-v0
+over EvaHandrail-v0 speed): 0.885-0.899 parked 50 m down, 0.965-1.0 at 5 m (MuJoCo's broadphase
+cost more with the far park)."""
 _STANCHION_HALF_HEIGHT_M = 0.1
 """Stanchions are boxes of a fixed height whose top meets the rail axis; the part below the
 surface plane is hidden by it and no robot geom reaches there (their size never changes: only
