@@ -66,17 +66,11 @@ def rails_meet_boxes(scenario: Scenario, robot: RobotInfo, O_W, Rs, margin_m: fl
     eps = np.asarray(robot.workspace_half_extent_m, float) - margin_m
     A, B = rail_axes(scenario)
     O_W, Rs = np.asarray(O_W, float), np.asarray(Rs, float)
-    if not len(A):
-        return np.zeros(len(O_W), bool)
-    r = np.einsum("knj,kji->kni", A[None, :, :] - O_W[:, None, :], Rs)  # R_k^T (a - o_k), (K, n, 3)
-    d = np.einsum("nj,kji->kni", B - A, Rs)
-    d = np.where(np.abs(d) < 1e-12, 1e-12, d)
     out = np.zeros(len(O_W), bool)
-    for h in HANDS:
-        r0 = r - robot.p_bar_B[h]
-        u, v = (-eps - r0) / d, (eps - r0) / d
-        lo = np.maximum(np.minimum(u, v).max(axis=-1), 0.0)
-        hi = np.minimum(np.maximum(u, v).min(axis=-1), 1.0)
+    if not len(A):
+        return out
+    for h in HANDS:  # box_intervals broadcast over the poses: (K, n) fractions
+        lo, hi = box_intervals(A, B, O_W[:, None, :], Rs, robot.p_bar_B[h], eps)
         out |= (lo <= hi).any(axis=1)
     return out
 
