@@ -361,10 +361,7 @@ class PaperHandTracker:
                 self._held = TrackingController(held, robot, self._free.dyn)
             self._ids = np.concatenate([robot.actuator_ids[h] for h in HANDS])
         if self.latched_law == "servo":
-            from eva_gym.trackers import JointServoTracker
-
-            self._servo = self._servo or JointServoTracker(free_hand_tilt=self.free_hand_tilt)
-            self._servo.prepare(model, data, robot)
+            self._stance_servo().prepare(model, data, robot)
             self._kp, self._kd = self._servo.servo_gains(robot)
             self._qadr = np.concatenate([robot.qpos_adr[h] for h in HANDS])
             self._dadr = np.concatenate([robot.dof_adr[h] for h in HANDS])
@@ -385,12 +382,16 @@ class PaperHandTracker:
         if self.latched_law != "servo":
             raise ValueError(f"PaperHandTracker.command_yaw: needs latched_law='servo' (a held hand's yaw is the "
                              f"servo's task), got latched_law={self.latched_law!r}")
+        self._stance_servo().command_yaw(psi_rad)
+        self._q_ref = None  # the servo's IK step again with the command (once per env step, as the env's servo)
+
+    def _stance_servo(self):
+        """The joint servo of held hands (``latched_law="servo"``), made once."""
         if self._servo is None:
             from eva_gym.trackers import JointServoTracker
 
             self._servo = JointServoTracker(free_hand_tilt=self.free_hand_tilt)
-        self._servo.command_yaw(psi_rad)
-        self._q_ref = None  # the servo's IK step again with the command (once per env step, as the env's servo)
+        return self._servo
 
     def relative_yaw(self, data) -> np.ndarray:
         """Each hand's relative yaw (2,), rad (:meth:`eva_gym.trackers.JointServoTracker.relative_yaw`)."""
