@@ -9,9 +9,10 @@ _planner / _noreplan (20 N for 0.2 s at t = 3 s, random horizontal direction; dr
 expert's local blend, by the planner replanning from the executed state with the blend as its
 fallback, or not at all), expert_planner_replan_success_rate (of the replans the planner
 attempted in those episodes, not refused before solving for a schedule mismatch, the fraction
-that solved), planner_replan_executed_success_rate / planner_replan_executed_time_s (issue 23: every
-planner replan the expert tries from the states it visits, in the pushed episodes and in unpushed
-ones; the time is IPOPT's, median, p95 and the number of tries, failed tries included),
+that solved), planner_replan_executed_success_rate / planner_replan_executed_time_s (issue 23: the
+planner's replan from every state the hand-yaw expert visits, every 0.5 s of plan time, in pushed
+and unpushed episodes, none acted on: :func:`replan_executed`; the time is the whole replan call's,
+median, p95, the number of tries, failed tries included, and how many needed the terminal set),
 expert_episode_wall_s, and (full, or ``--paper``) expert_success_rate_paper_controllers: the same
 seeds with the paper's controllers as the env's tracker (baselines.expert.rollout.paper_tracker),
 and expert_success_rate_paper_controllers_hand_yaw: with them under the hand-yaw expert (the env's
@@ -58,6 +59,31 @@ def _rate(env_id, scenario, seeds, wrappers, planner_replan=False, paper_control
                   env_kwargs={"hand_yaw": hand_yaw}).metrics
           for s in seeds]
     return ms, float(np.mean([m["success"] for m in ms]))
+
+
+def replan_executed(env_id, scenario, seeds, every_s: float = 0.5) -> tuple[float, dict]:
+    """Issue 23's replan measure: the planner's warm-started replan from the states the hand-yaw
+    expert visits (every ``every_s`` of plan time, StartKick, with and without TorsoPush), none
+    acted on (:class:`baselines.expert.replanning.ShadowReplans`). Returns (the fraction that
+    solved, {median, p95 wall s of the whole replan call, tries, terminal_set: how many solved only
+    with the replan's terminal set}); a replan refused before solving (a schedule mismatch: a
+    grasp latched early or late against the plan's clock) counts as a failure."""
+    from baselines.expert.replanning import ShadowReplans
+    from baselines.expert.rollout import plan_for
+
+    res = plan_for(scenario, True)
+    rows = []
+    for wrappers in ((StartKick,), (StartKick, TorsoPush)):
+        for s in seeds:
+            obs = ShadowReplans(res, every_s)
+            rollout(env_id, s, scenario=scenario, wrappers=wrappers, env_kwargs={"hand_yaw": True}, on_step=obs)
+            rows += obs.log
+    if not rows:
+        return float("nan"), {"median": float("nan"), "p95": float("nan"), "tries": 0, "terminal_set": 0}
+    t = [r["solve_time_s"] for r in rows]
+    return float(np.mean([r["success"] for r in rows])), {
+        "median": float(np.median(t)), "p95": float(np.percentile(t, 95)), "tries": len(rows),
+        "terminal_set": int(sum(r["success"] and r["terminal_set"] for r in rows))}
 
 
 def tasks(scenario_files=()) -> dict:
@@ -107,15 +133,9 @@ def run(quick: bool, scenario_files=(), n_seeds: int | None = None, paper: bool 
                                                                        planner_replan=True)
             tries = [r["success"] for m in ms_p for r in m["planner_replans"] if r["iterations"] > 0]
             out["expert_planner_replan_success_rate"][key] = float(np.mean(tries)) if tries else float("nan")
-            # issue 23: the planner's replans from the states the expert visits, pushed and not
-            ms_q, _ = _rate(env_id, scen, seeds, (StartKick,), planner_replan=True)
-            rows = [r for m in ms_p + ms_q for r in m["planner_replans"] if r["iterations"] > 0]
-            out["planner_replan_executed_success_rate"][key] = (float(np.mean([r["success"] for r in rows]))
-                                                                if rows else float("nan"))
-            times = [r["solve_time_s"] for r in rows]
-            out["planner_replan_executed_time_s"][key] = (
-                {"median": float(np.median(times)), "p95": float(np.percentile(times, 95)), "tries": len(times)}
-                if times else {"median": float("nan"), "p95": float("nan"), "tries": 0})
+            rate, times = replan_executed(env_id, scen, seeds)
+            out["planner_replan_executed_success_rate"][key] = rate
+            out["planner_replan_executed_time_s"][key] = times
             _, out["expert_push_success_rate_noreplan"][key] = _rate(env_id, scen, seeds, (StartKick, TorsoPush),
                                                                      replan=False)
         if paper or not quick:

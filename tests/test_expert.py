@@ -137,7 +137,9 @@ def test_planner_replan_from_the_executed_state():
     # the executed torso's velocity is far off the plan's (servo oscillation, 3-6 cm/s; see
     # replanning.py): hand over the position only, where the warm start converges
     rp = PlannerReplanner(res, handover=("r",))
-    ex = PlanExpert(res.plan, env, expert_params("along_rail"), replanner=rp)
+    # no drift-triggered replan before the one under test (the first, at 2.44 s in single support,
+    # now solves in the replan's terminal set and would change the schedule held at 3.5 s)
+    ex = PlanExpert(res.plan, env, expert_params("along_rail", replan_threshold_m=1.0), replanner=rp)
     obs, info = env.reset(seed=0)
     ex.reset()
     while u.data.time < 3.5 - 1e-9:
@@ -457,3 +459,23 @@ def test_hand_yaw_expert_commands_the_planned_yaw_and_crawls():
     p = expert_params("along_rail", hand_yaw=True)
     assert all(getattr(p, k) == v for k, v in HAND_YAW_EXPERT.items())
     assert plan_for("along_rail", True).plan is not plan_for("along_rail").plan
+
+
+def test_shadow_replans_observe_without_acting():
+    # issue 23's replan measure: replans from the states the expert visits, none acted on. The
+    # episode is the same bit for bit with and without the observer, and each try is logged.
+    from baselines.expert.replanning import ShadowReplans
+    from baselines.expert.rollout import plan_for, rollout
+
+    res = plan_for("along_rail", True)
+    with pytest.raises(ValueError, match="every_s"):
+        ShadowReplans(res, every_s=0.0)
+    obs = ShadowReplans(res, every_s=4.0)
+    kw = dict(scenario="along_rail", env_kwargs={"hand_yaw": True})
+    seen = rollout("EvaHandrail-v0", 1000, on_step=obs, **kw).metrics
+    plain = rollout("EvaHandrail-v0", 1000, **kw).metrics
+    assert seen["final_error_m"] == plain["final_error_m"] and seen["success"] == plain["success"]
+    assert [round(r["t_s"]) for r in obs.log] == [0, 4, 8]
+    for r in obs.log:
+        assert set(r) >= {"success", "reason", "solve_time_s", "iterations", "terminal_set", "refused", "drift_m"}
+        assert r["success"] or r["reason"]

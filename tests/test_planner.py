@@ -480,6 +480,64 @@ def test_replan_from_a_perturbed_state_and_executed_holds(consistency_result):
     assert not far.success and "from the planned graspable" in far.reason
 
 
+def test_replan_late_in_a_plan_ends_in_its_terminal_set(consistency_result):
+    # Late in a crawl, with a latch 5 mm along its rail from the planned point and the torso 5 mm
+    # off, the final double support cannot end exactly at rest on the goal (IPOPT proves it
+    # infeasible); the replan then ends within its terminal set (PlannerParameters.replan_goal_tol_m
+    # and the rest), densely checked against that set.
+    from baselines.planner.solve import replan, terminal_tolerances
+
+    plan = consistency_result.plan
+    prm = plan.params
+    t = 0.8 * plan.duration_s
+    t_n = float(plan.t_nodes[np.searchsorted(plan.t_nodes, t - 1e-9)])
+    sched = plan.grasp_schedule()
+    cur = plan.held_grasps(t_n, sched)
+    holds = {h: np.asarray(sched[h][r["index"]]["point_W"]) + np.array([0.005, 0.0, 0.0]) for h, r in cur.items()}
+    S = plan.sample(np.array([t_n]))
+    state = {"r": S["r"][0] + [0.005, -0.003, 0.0], "v": S["v"][0] + [0.005, 0.0, 0.0]}
+    q = replan(consistency_result, t, state, holds=holds)
+    assert q.success, q.reason
+    assert len(q.attempts) == 2
+    assert not q.attempts[0]["terminal_set"] and "Infeasible" in q.attempts[0]["status"]
+    assert q.attempts[1]["terminal_set"] and q.plan.status["terminal_set"]
+    b = q.plan.sample(np.array([t_n]))
+    for k in ("r", "v"):
+        np.testing.assert_allclose(b[k][0], state[k], atol=1e-9)
+    fin = q.plan.final_errors()
+    assert 1e-4 < fin["final_position_error_m"] <= prm.replan_goal_tol_m + 1e-6  # off the goal, inside the set
+    assert fin["final_yaw_error_rad"] <= prm.replan_goal_tol_rad + 1e-6
+    end = q.plan.sample(np.array([plan.duration_s]))
+    assert np.linalg.norm(end["v"][0]) <= prm.replan_rest_tol_mps + 1e-6
+    assert np.linalg.norm(end["L"][0]) <= prm.replan_rest_tol_Nms + 1e-6
+    viol = q.plan.violations(t_from_s=t_n + 1e-3, terminal=terminal_tolerances(prm))
+    assert max(viol.values()) <= prm.violation_tol
+    # the same plan fails the exact goal's check: the set is what it relies on
+    assert q.plan.violations(t_from_s=t_n + 1e-3)["goal_position_m"] > prm.violation_tol
+
+
+def test_replan_retry_without_a_terminal_set_is_capped_and_says_so():
+    # With the terminal set off (all tolerances 0) the same late replan is infeasible: the warm
+    # try and the cold-barrier retry each fail within the replan's CPU cap, and the reason says
+    # which try it was. Nothing raises.
+    from baselines.planner.solve import plan_scenario, replan
+
+    prm = PlannerParameters(replan_goal_tol_m=0.0, replan_goal_tol_rad=0.0, replan_rest_tol_mps=0.0,
+                            replan_rest_tol_Nms=0.0, replan_max_cpu_time_s=1.0)
+    res = plan_scenario("consistency", prm)
+    assert res.success, res.reason
+    plan = res.plan
+    t_n = float(plan.t_nodes[np.searchsorted(plan.t_nodes, 0.8 * plan.duration_s - 1e-9)])
+    sched = plan.grasp_schedule()
+    holds = {h: np.asarray(sched[h][r["index"]]["point_W"]) + np.array([0.005, 0.0, 0.0])
+             for h, r in plan.held_grasps(t_n, sched).items()}
+    S = plan.sample(np.array([t_n]))
+    q = replan(res, t_n, {"r": S["r"][0] + [0.005, -0.003, 0.0]}, holds=holds)
+    assert not q.success and "(retry)" in q.reason and "terminal set" not in q.reason
+    assert [(a["terminal_set"], a["retry"]) for a in q.attempts] == [(False, False), (False, True)]
+    assert all(a["solve_cpu_s"] <= prm.replan_max_cpu_time_s + 0.5 for a in q.attempts)
+
+
 def test_replan_mu_init_reaches_the_warm_solver(consistency_result):
     # A larger warm-start barrier re-centres a perturbed replan: over consistency's interior
     # nodes the median replan takes fewer iterations (measured 52 against 28.5; see

@@ -52,6 +52,72 @@ def torso_twist_W(env) -> tuple[np.ndarray, np.ndarray]:
     return d.qvel[0:3].copy(), R @ d.qvel[3:6]
 
 
+def handover_state(expert, plan, t: float, handover=("r", "v", "yaw")) -> tuple[dict, float]:
+    """The measured state handed to :func:`baselines.planner.solve.replan` at plan time t (see the
+    module docstring): ``plan``'s own state at the replan node plus the deviation measured now
+    against the expert's reference, for the entries in ``handover``; and the torso origin's
+    drift from that reference (m)."""
+    env = expert.env
+    nodes = plan.t_nodes
+    k = int(np.searchsorted(nodes, t - 1e-9))
+    t_n = float(nodes[min(max(k, 1), len(nodes) - 1)])
+    d = env.data
+    o = d.xpos[env.torso_body_id].copy()
+    yaw = float(matrix_to_rpy(d.xmat[env.torso_body_id])[2])
+    o_ref, _, rpy_ref = expert.reference(t, blend=False)
+    o_ref2, _, _ = expert.reference(t + expert.dt, blend=False)
+    v_o, w = torso_twist_W(env)
+    dr = o - o_ref
+    dv = v_o - (o_ref2 - o_ref) / expert.dt
+    dyaw = float(np.angle(np.exp(1j * (yaw - rpy_ref[2]))))
+    S = plan.sample(np.array([t, t_n]))
+    dwz = w[2] - S["rpy_rate"][0][2]  # yaw rate error (roll and pitch rates are small)
+    state = {}
+    if "r" in handover:
+        state["r"] = S["r"][1] + dr
+    if "v" in handover:
+        state["v"] = S["v"][1] + dv
+    if "yaw" in handover:
+        state["rpy"] = S["rpy"][1] + np.array([0.0, 0.0, dyaw])
+        state["L"] = S["L"][1] + np.array([0.0, 0.0, env.robot.inertia_nominal_B[2, 2] * dwz])
+    return state, float(np.linalg.norm(dr))
+
+
+class ShadowReplans:
+    """Replans from every state the expert visits, without acting on them (issue 23's replan
+    measure): an ``on_step`` observer for :func:`baselines.expert.rollout.rollout`. Every
+    ``every_s`` of plan time it hands :func:`~baselines.planner.solve.replan` the measured state
+    (:func:`handover_state`, ``handover``) and the executed holds, warm-started from ``result``
+    (the plan the expert follows), and logs the outcome in ``self.log`` (success, reason, wall
+    time of the whole replan call, IPOPT iterations over its attempts, whether the terminal set
+    was needed). The expert is not touched: it runs as it would without the observer."""
+
+    def __init__(self, result, every_s: float = 0.5, handover=("r", "v", "yaw")):
+        if result is None or not result.success or result.warm is None:
+            raise ValueError("ShadowReplans: needs a successful PlanResult from plan_scenario (with its solver state)")
+        if not every_s > 0:
+            raise ValueError(f"ShadowReplans.every_s: must be > 0 s, got {every_s!r}")
+        self.result, self.every_s, self.handover = result, float(every_s), tuple(handover)
+        self.log: list[dict] = []
+        self._next = 0.0
+
+    def __call__(self, expert) -> None:
+        from baselines.planner.solve import replan
+
+        t = expert.plan_time()
+        if t < self._next or t >= self.result.plan.duration_s - 1e-9:
+            return
+        self._next = t + self.every_s
+        state, drift = handover_state(expert, self.result.plan, t, self.handover)
+        t0 = time.perf_counter()
+        q = replan(self.result, t, state, holds=measured_holds(expert.env))
+        self.log.append({"t_s": t, "success": bool(q.success), "reason": q.reason[:200],
+                         "solve_time_s": time.perf_counter() - t0,
+                         "iterations": sum(a["iterations"] for a in q.attempts),
+                         "terminal_set": bool(q.attempts and q.attempts[-1].get("terminal_set")),
+                         "refused": not q.attempts, "drift_m": drift})
+
+
 class PlannerReplanner:
     """Calls the planner's warm-started replan from the executed state; see the module docstring."""
 
@@ -92,33 +158,14 @@ class PlannerReplanner:
             self.log.append({"t_s": t, "t_node_s": float(nodes[-1]), "success": False, "reason": "too late: no segment left",
                              "solve_time_s": 0.0, "iterations": 0, "drift_m": float("nan")})
             return None
+        state, dr = handover_state(expert, plan, t, self.handover)
         t_n = float(nodes[max(k, 1)])
-        # the deviation measured now, against the expert's reference (origin and yaw)
-        d = env.data
-        o = d.xpos[env.torso_body_id].copy()
-        yaw = float(matrix_to_rpy(d.xmat[env.torso_body_id])[2])
-        o_ref, _, rpy_ref = expert.reference(t, blend=False)
-        o_ref2, _, _ = expert.reference(t + expert.dt, blend=False)
-        v_o, w = torso_twist_W(env)
-        dr = o - o_ref
-        dv = v_o - (o_ref2 - o_ref) / expert.dt
-        dyaw = float(np.angle(np.exp(1j * (yaw - rpy_ref[2]))))
-        S = plan.sample(np.array([t, t_n]))
-        dwz = w[2] - S["rpy_rate"][0][2]  # yaw rate error (roll and pitch rates are small)
-        state = {}
-        if "r" in self.handover:
-            state["r"] = S["r"][1] + dr
-        if "v" in self.handover:
-            state["v"] = S["v"][1] + dv
-        if "yaw" in self.handover:
-            state["rpy"] = S["rpy"][1] + np.array([0.0, 0.0, dyaw])
-            state["L"] = S["L"][1] + np.array([0.0, 0.0, env.robot.inertia_nominal_B[2, 2] * dwz])
         t0 = time.perf_counter()
         q = replan(self.current, t, state, holds=measured_holds(env))
         row = {"t_s": t, "t_node_s": t_n, "success": bool(q.success), "reason": q.reason[:200],
                "solve_time_s": time.perf_counter() - t0,
-               "iterations": q.attempts[-1]["iterations"] if q.attempts else 0,
-               "drift_m": float(np.linalg.norm(dr))}
+               "iterations": sum(a["iterations"] for a in q.attempts),
+               "drift_m": dr}
         self.log.append(row)
         if not q.success:
             return None

@@ -227,7 +227,7 @@ def failure_class(metrics: dict) -> str | None:
 def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params: ExpertParams | None = None,
             env_kwargs: dict | None = None, wrappers=(), render: bool = False, env=None,
             planner_replan: bool = False, paper_controllers: bool = False,
-            scenario=None) -> RolloutResult:
+            scenario=None, on_step=None) -> RolloutResult:
     """One expert episode on any task; metrics per issue 6 (units in the keys), with
     ``failure_class`` (:func:`failure_class`) and ``plan_ok`` / ``plan_failure_reason``.
 
@@ -241,6 +241,8 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
     ``planner_replan``: replan with the planner itself from the executed state
     (:class:`baselines.expert.replanning.PlannerReplanner` on :func:`plan_for`'s result; the expert follows
     that result's plan); otherwise drift is handled by the expert's local blend.
+    ``on_step``: called as ``on_step(expert)`` before each action (an observer, e.g.
+    :class:`baselines.expert.replanning.ShadowReplans`).
     ``paper_controllers``: the env's tracker is :func:`paper_tracker` (the paper's laws on the
     free hands) and the expert's default settings add :data:`PAPER_TRACKER_EXPERT`.
     An env with ``hand_yaw=True`` (``env_kwargs={"hand_yaw": True}``) runs the hand-yaw expert:
@@ -264,13 +266,13 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
         for w in wrappers:
             env = w(env)
     try:
-        return _episode(env, seed, plan, params, render, planner_replan, paper_controllers)
+        return _episode(env, seed, plan, params, render, planner_replan, paper_controllers, on_step)
     finally:
         if own:
             env.close()
 
 
-def _episode(env, seed, plan, params, render, planner_replan, paper_controllers) -> RolloutResult:
+def _episode(env, seed, plan, params, render, planner_replan, paper_controllers, on_step=None) -> RolloutResult:
     u = env.unwrapped
     # reset first: an env may draw its task at reset (EvaCrawl-v0), the plan is for that task
     obs, info = env.reset(seed=seed)
@@ -293,6 +295,8 @@ def _episode(env, seed, plan, params, render, planner_replan, paper_controllers)
     frames = []
     term = trunc = False
     while not (term or trunc):
+        if on_step is not None:
+            on_step(expert)
         a = expert(obs, info)
         obs, r, term, trunc, info = env.step(a)
         log.add(r, info)

@@ -542,10 +542,12 @@ class Formulation:
                      surface, sc.weights.to_dict(), self.robot.total_mass_kg,
                      np.round(self.robot.inertia_nominal_B, 12).tolist(), len(self.nlp.p_val)))
 
-    def _solver(self, warm: bool):
-        """The IPOPT solver of this structure, built once per process (the build, CasADi's
-        expansion and exact Hessian, costs seconds; a cached solve starts at once)."""
-        key = (self.structure_key(), warm)
+    def _solver(self, mode: str):
+        """The IPOPT solver of this structure for ``mode`` ("cold", "warm": a warm-started replan,
+        "retry": a replan's cold-barrier retry from its warm primal point), built once per process
+        (the build, CasADi's expansion and exact Hessian, costs seconds; a cached solve starts at
+        once)."""
+        key = (self.structure_key(), mode)
         hit = _SOLVER_CACHE.get(key)
         if hit is not None:
             _SOLVER_CACHE.move_to_end(key)
@@ -572,7 +574,13 @@ class Formulation:
         }
         if prm.hsllib:
             opts["ipopt.hsllib"] = prm.hsllib
-        if warm:
+        if mode == "retry":
+            # IPOPT's own barrier from the warm primal point, capped like a replan
+            opts.update({"ipopt.max_iter": int(prm.replan_retry_max_iter),
+                         "ipopt.acceptable_iter": int(prm.replan_acceptable_iter),
+                         "ipopt.acceptable_constr_viol_tol": float(prm.replan_acceptable_constr_viol_tol),
+                         "ipopt.max_cpu_time": float(prm.replan_max_cpu_time_s)})
+        if mode == "warm":
             # A replan starts next to its optimum: keep the previous multipliers and a small
             # barrier, and do not push the warm point away from the bounds.
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": float(prm.replan_mu_init),
@@ -603,12 +611,13 @@ class Formulation:
         nlp = self.nlp
         return tuple(np.concatenate(a) for a in (nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg))
 
-    def solve(self, x_init=None, lam_x=None, lam_g=None, bounds=None, params=None) -> Solution:
-        """Run IPOPT (cold, or warm from x_init and multipliers lam_x, lam_g; bounds overrides
-        (lbx, ubx, lbg, ubg), params the flat parameter vector); never raises."""
+    def solve(self, x_init=None, lam_x=None, lam_g=None, bounds=None, params=None, retry: bool = False) -> Solution:
+        """Run IPOPT (cold, or warm from x_init and multipliers lam_x, lam_g; ``retry``: a
+        replan's capped retry from x_init with IPOPT's own barrier, no multipliers; bounds
+        overrides (lbx, ubx, lbg, ubg), params the flat parameter vector); never raises."""
         nlp = self.nlp
-        warm = lam_g is not None
-        (solver, n_x, n_g), build2 = self._solver(warm)
+        warm = lam_g is not None and not retry
+        (solver, n_x, n_g), build2 = self._solver("retry" if retry else "warm" if warm else "cold")
         lbx, ubx, lbg, ubg = bounds if bounds is not None else self.bounds()
         x0 = np.concatenate(nlp.x0)
         pv = np.concatenate(nlp.p_val) if nlp.p_val else np.zeros(0)

@@ -204,6 +204,30 @@ class PlannerParameters:
     3e-6 (relative), the dense violations not at all, and the perturbed replans of
     benchmarks.planner succeeded as often or more (consistency 3 / 8 against 2 / 8, along_rail
     15 / 24 both). The dense 1 ms check still decides success. 0 turns the early stop off."""
+    replan_retry: bool = True
+    """A replan that fails warm (exact goal, then terminal set) is tried a last time in its terminal
+    set from the same primal point with IPOPT's own adaptive barrier and no multipliers, capped
+    at ``replan_retry_max_iter`` and ``replan_max_cpu_time_s``. That solver is built the first time a
+    task needs it (seconds, once per NLP structure and process). Measured 2026-12-21 on the
+    hand-yaw expert's visited states of along_rail (results/planner/README.md, "Receding horizon"):
+    from perturbed states the cold barrier solved twice as many as the warm one."""
+    replan_retry_max_iter: int = 150
+    """IPOPT max_iter of a replan's retry (:attr:`replan_retry`)."""
+    replan_goal_tol_m: float = 0.01
+    """A replan's terminal set, position: the replanned CoM ends within this distance of the goal
+    (m) instead of on it (the first plan ends on it exactly). With the terminal rest and attitude
+    sets below, it is what makes the late replans of an executed crawl solvable: there a grasp
+    latched 7-15 mm along its rail from the planned point leaves the final double support's
+    forces no freedom to end exactly at rest on the goal (measured 2026-12-21 on the hand-yaw
+    expert's visited states of along_rail, t >= 7.5 s of 10: 0 of 16 replans solved with the exact
+    goal; results/planner/README.md, "Receding horizon"). 0 keeps the exact goal."""
+    replan_goal_tol_rad: float = 0.02
+    """A replan's terminal set, attitude: each Euler angle within this of the goal's (rad)."""
+    replan_rest_tol_mps: float = 0.01
+    """A replan's terminal set, CoM velocity at T: at most this (m/s)."""
+    replan_rest_tol_Nms: float = 0.3
+    """A replan's terminal set, angular momentum about the CoM at T: at most this (N m s; with the
+    nominal inertia a torso turning at about 0.1 rad/s, which the two held grips stop)."""
     replan_acceptable_constr_viol_tol: float = 1e-6
     """IPOPT acceptable_constr_viol_tol of a warm-started replan (IPOPT's default, 0.01, would
     let an early stop leave a constraint row off by up to 1 cm or 10 mN)."""
@@ -227,7 +251,8 @@ class PlannerParameters:
                      "replan_max_cpu_time_s", "replan_acceptable_constr_viol_tol", "replan_mu_init", "tol",
                      "acceptable_tol", "check_dt_s", "violation_tol", "double_support_min_s"):
             pos(name)
-        for name in ("mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "swing_lift_weight", "rail_end_margin_m", "box_margin_m", "box_centre_weight", "final_hold_min_s", "safety_margin_m"):
+        for name in ("replan_goal_tol_m", "replan_goal_tol_rad", "replan_rest_tol_mps", "replan_rest_tol_Nms",
+                     "mu", "angular_momentum_weight", "force_rate_weight", "force_regularization_weight", "swing_lift_min_m", "swing_lift_max_m", "swing_lift_weight", "rail_end_margin_m", "box_margin_m", "box_centre_weight", "final_hold_min_s", "safety_margin_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v >= 0):
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be a number >= 0, got {v!r}")
@@ -235,7 +260,7 @@ class PlannerParameters:
             v = getattr(self, name)
             if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be an integer >= 0, got {v!r}")
-        for name in ("segments_per_interval", "max_candidates", "max_iter", "replan_max_iter"):
+        for name in ("segments_per_interval", "max_candidates", "max_iter", "replan_max_iter", "replan_retry_max_iter"):
             v = getattr(self, name)
             if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
                 raise PlannerParameterError(f"PlannerParameters.{name}: must be an integer >= 1, got {v!r}")
@@ -248,8 +273,9 @@ class PlannerParameters:
         if self.mu_oracle not in MU_ORACLES:
             raise PlannerParameterError(
                 f"PlannerParameters.mu_oracle: {self.mu_oracle!r}; allowed: {', '.join(MU_ORACLES)}")
-        if not isinstance(self.mumps_scaling, bool):
-            raise PlannerParameterError(f"PlannerParameters.mumps_scaling: must be True or False, got {self.mumps_scaling!r}")
+        for name in ("mumps_scaling", "replan_retry"):
+            if not isinstance(getattr(self, name), bool):
+                raise PlannerParameterError(f"PlannerParameters.{name}: must be True or False, got {getattr(self, name)!r}")
         if self.linear_solver not in LINEAR_SOLVERS:
             raise PlannerParameterError(
                 f"PlannerParameters.linear_solver: {self.linear_solver!r}; allowed: {', '.join(LINEAR_SOLVERS)}")

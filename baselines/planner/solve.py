@@ -307,6 +307,16 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: d
     NLP keeps its structure, so the built solver is reused and IPOPT starts from the previous
     primal-dual point. Never raises; the plan is densely checked from that node on.
 
+    When the exact goal at rest fails, the replan is solved once more, from the same warm point,
+    to end within its terminal set (:func:`terminal_tolerances`: ``PlannerParameters``
+    ``replan_goal_tol_m``, ``replan_goal_tol_rad``, ``replan_rest_tol_mps``,
+    ``replan_rest_tol_Nms``; bounds only, the built solver is reused) and checked against that set;
+    ``attempts`` then has both rows (``terminal_set`` False, True) and ``plan.status["terminal_set"]``
+    says which one the plan is. All tolerances 0 turns the second try off. When that fails too
+    and ``PlannerParameters.replan_retry`` is on, a last try starts IPOPT's own (cold, adaptive)
+    barrier from the same primal point, capped at ``replan_retry_max_iter`` and the replan's
+    CPU time (its row has ``retry`` True; its solver is built the first time it is needed).
+
     Limit (measured, see results/planner/README.md): from the plan's own state it re-converges
     in ~5 iterations; from a perturbed state the correction must come from the force nodes
     still free. Late in a plan there are too few: with the current interval's duration and the
@@ -315,7 +325,10 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: d
     the remaining force nodes cannot both absorb a 5 mm / 5 mm/s error and arrive at rest on
     the goal, and IPOPT rightly reports Infeasible_Problem_Detected (consistency: replans from
     nodes in its first 0.82 s succeed, from its last single support and final double support
-    they do not).
+    they do not). The terminal set is the answer to that case: those replans then solve in 12-17
+    iterations (tests/test_planner.py); executed latches a centimetre off their planned points
+    bring the same case about from the robot's own state (results/planner/README.md, "Receding
+    horizon").
     """
     t0 = time.perf_counter()
     if previous is None or not previous.success or previous.warm is None:
@@ -372,6 +385,30 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: d
     for k0 in form.lift:
         if edges[k0] < t_n - 1e-9:
             fix(f"lift_{k0}")
+    # The exact goal at rest first; when that fails, the terminal set (a fallback: widening the
+    # goal always moves the optimum and costs iterations even where the exact goal solves).
+    # Then, with PlannerParameters.replan_retry, IPOPT's own barrier from the same primal point.
+    rows = []
+    terminal = terminal_tolerances(form.prm)
+    widen = any(v > 0 for v in terminal.values())
+    tries = [(False, False)] + ([(True, False)] if widen else []) + ([(widen, True)] if form.prm.replan_retry else [])
+    for wide, retry in tries:
+        lbx_k, ubx_k = lbx.copy(), ubx.copy()
+        if wide:
+            _terminal_set(form, lbx_k, ubx_k)
+        res = _replan_solve(form, sol, x_prev, (lbx_k, ubx_k, lbg.copy(), ubg.copy()), pv, t_n,
+                            terminal if wide else None, rows, t0, retry)
+        if res.success:
+            return res
+    return res
+
+
+def _replan_solve(form: Formulation, sol, x_prev, bounds, pv, t_n: float, terminal, rows: list, t0: float,
+                  retry: bool = False) -> PlanResult:
+    """One solve of :func:`replan` (``terminal``: its terminal set, or None for the exact goal at
+    rest; ``retry``: IPOPT's cold barrier from the warm primal point instead of the warm start);
+    its attempt row is appended to ``rows``."""
+    lbx, ubx, lbg, ubg = bounds
     # Every constraint whose variables are all committed is dropped: it is a constant now, and
     # IPOPT cannot cope with a constant row that is active (its Jacobian row is zero).
     lam_g = sol.lam_g.copy()
@@ -380,27 +417,56 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: d
                                minlength=len(lbg))
     const = free_entries == 0  # no Jacobian entry, or every one on a committed variable
     lbg[const], ubg[const], lam_g[const] = -np.inf, np.inf, 0.0
-    new = form.solve(x_init=x_prev, lam_x=sol.lam_x, lam_g=lam_g, bounds=(lbx, ubx, lbg, ubg), params=pv)
+    new = form.solve(x_init=x_prev, lam_x=sol.lam_x, lam_g=lam_g, bounds=(lbx, ubx, lbg, ubg), params=pv, retry=retry)
     row = {"candidate": form.cand.describe(), "status": new.status, "iterations": new.iterations,
            "solve_time_s": new.solve_time_s, "solve_cpu_s": new.solve_cpu_s, "build_time_s": new.build_time_s,
            "cost": new.cost,
            "n_variables": new.n_variables, "n_constraints": new.n_constraints,
-           "worst_constraint": new.worst_constraint, "max_violation": None, "replan_from_s": t_n}
+           "worst_constraint": new.worst_constraint, "max_violation": None, "replan_from_s": t_n,
+           "terminal_set": terminal is not None, "retry": bool(retry)}
+    rows.append(row)
+    tag = (" (terminal set)" if terminal is not None else "") + (" (retry)" if retry else "")
     if not new.values:
-        return PlanResult(False, f"replan: {new.status}", None, [row], time.perf_counter() - t0)
+        return PlanResult(False, f"replan{tag}: {new.status}", None, list(rows), time.perf_counter() - t0)
     out = plan_from_solution(form.sc, form.prm, form, new, params=pv)
     out.status["replan_from_s"] = t_n
+    out.status["terminal_set"] = terminal is not None
     if not new.success:
-        return PlanResult(False, f"replan: {new.status} (worst: {new.worst_constraint})", out, [row],
+        return PlanResult(False, f"replan{tag}: {new.status} (worst: {new.worst_constraint})", out, list(rows),
                           time.perf_counter() - t0)
-    viol = out.violations(t_from_s=t_n + 1e-3)
+    viol = out.violations(t_from_s=t_n + 1e-3, terminal=terminal)
     worst = max(viol, key=viol.get)
     row["max_violation"] = viol[worst]
     out.status.update({"violations": viol, "success": viol[worst] <= form.prm.violation_tol})
     if viol[worst] > form.prm.violation_tol:
-        return PlanResult(False, f"replan: dense check failed: {worst} = {viol[worst]:.3g}", out, [row],
+        return PlanResult(False, f"replan{tag}: dense check failed: {worst} = {viol[worst]:.3g}", out, list(rows),
                           time.perf_counter() - t0)
-    return PlanResult(True, "", out, [row], time.perf_counter() - t0, warm=(form, new, pv))
+    return PlanResult(True, "", out, list(rows), time.perf_counter() - t0, warm=(form, new, pv))
+
+
+def terminal_tolerances(prm: PlannerParameters) -> dict:
+    """A replan's terminal set (:class:`PlannerParameters` ``replan_goal_tol_m`` ...): how far from
+    the goal at rest a replanned crawl may end, by the names of :meth:`Plan.violations`."""
+    return {"goal_position_m": prm.replan_goal_tol_m, "goal_attitude_rad": prm.replan_goal_tol_rad,
+            "final_velocity_mps": prm.replan_rest_tol_mps, "final_angular_momentum_Nms": prm.replan_rest_tol_Nms}
+
+
+def _terminal_set(form: Formulation, lbx: np.ndarray, ubx: np.ndarray) -> None:
+    """Widen the fixed goal-at-rest bounds of the last node (BoundaryConditions) to the replan's
+    terminal set: a box inscribed in each ball of :func:`terminal_tolerances` (per axis tol/sqrt 3
+    for the position, velocity and momentum norms; per Euler angle the attitude's). The bound
+    multipliers stay warm: zeroed, the replans from the expert's visited states of along_rail
+    took 40-55 iterations instead of 15-21 and solved less often (28 / 36 against 34 / 36)."""
+    prm, nlp = form.prm, form.nlp
+    sx, sth = nlp.slices["X"], nlp.slices["TH"]
+    last = sx.stop - 9
+    for off, tol in ((0, prm.replan_goal_tol_m), (3, prm.replan_rest_tol_mps), (6, prm.replan_rest_tol_Nms)):
+        i = last + off + np.arange(3)
+        lbx[i] -= tol / np.sqrt(3.0)
+        ubx[i] += tol / np.sqrt(3.0)
+    i = np.arange(sth.stop - 3, sth.stop)
+    lbx[i] -= prm.replan_goal_tol_rad
+    ubx[i] += prm.replan_goal_tol_rad
 
 
 def _apply_holds(form: Formulation, plan: Plan, sched: dict, t_n: float, holds: dict, pv: np.ndarray, fix) -> str:

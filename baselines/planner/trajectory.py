@@ -307,9 +307,15 @@ class Plan:
         return out
 
     # ------------------------------------------------------------------ dense verification
-    def violations(self, dt_s: float | None = None, t_from_s: float = 0.0) -> dict:
+    def violations(self, dt_s: float | None = None, t_from_s: float = 0.0, terminal: dict | None = None) -> dict:
         """Every Table 1 constraint checked at dt_s (default params.check_dt_s = 1 ms), on
         [t_from_s, T] (a replanned plan is checked from the node it was replanned at).
+
+        ``terminal``: a replan's terminal set ({"goal_position_m", "goal_attitude_rad",
+        "final_velocity_mps", "final_angular_momentum_Nms"}: tolerances,
+        :func:`baselines.planner.solve.terminal_tolerances`); the goal-at-rest entries then count
+        only what lies beyond it (the final angular velocity beyond what the momentum tolerance
+        allows with the nominal inertia).
 
         Units: m for positions and box, N for forces, rad for attitude, m/s and rad/s for
         velocities, s for durations. Each entry is the worst violation (0 when satisfied).
@@ -369,6 +375,13 @@ class Plan:
         out["start_position_m"] = float(np.linalg.norm(S["r"][0] - bnd.r0_W)) if t_from_s <= 0.0 else 0.0
         out["final_velocity_mps"] = float(np.linalg.norm(S["v"][-1]))
         out.update(self._dynamics_defects(S, t_from_s))
+        if terminal:
+            for k in ("goal_position_m", "goal_attitude_rad", "final_velocity_mps"):
+                out[k] = max(0.0, out[k] - float(terminal[k]))
+            tol_L = float(terminal["final_angular_momentum_Nms"])
+            out["final_angular_momentum_Nms"] = max(0.0, float(np.linalg.norm(S["L"][-1])) - tol_L)
+            w_tol = tol_L * float(np.max(np.linalg.eigvalsh(self._Minv)))
+            out["final_angular_velocity_radps"] = max(0.0, out["final_angular_velocity_radps"] - w_tol)
         return out
 
     def _dynamics_defects(self, S, t_from_s: float = 0.0) -> dict:
