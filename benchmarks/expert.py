@@ -76,7 +76,8 @@ def replan_executed(env_id, scenario, seeds, every_s: float = 0.5) -> tuple[floa
     for wrappers in ((StartKick,), (StartKick, TorsoPush)):
         for s in seeds:
             obs = ShadowReplans(res, every_s)
-            rollout(env_id, s, scenario=scenario, wrappers=wrappers, env_kwargs={"hand_yaw": True}, on_step=obs)
+            rollout(env_id, s, scenario=scenario, wrappers=wrappers, env_kwargs={"hand_yaw": True}, on_step=obs,
+                    paper_controllers=False)
             rows += obs.log
     if not rows:
         return float("nan"), {"median": float("nan"), "p95": float("nan"), "tries": 0, "terminal_set": 0}

@@ -117,7 +117,7 @@ def _task_figures(k: int, scenario, planner_params, expert_overrides, yaw_hold: 
         m = rollout("EvaHandrail-v0", seed=1000 + k, scenario=scenario, wrappers=(StartKick,),
                     plan=res.plan if res.success else None,
                     params=expert_params(scenario, hand_yaw=hand_yaw, **(expert_overrides or {})),
-                    env_kwargs=env_kwargs).metrics
+                    env_kwargs=env_kwargs, paper_controllers=False).metrics
     else:
         m = {"reached": False, "failure_class": "plan_failed", "final_error_m": float("nan")}
     return {"k": k, "plan_ok": bool(res.success), "plan_s": plan_s, "reached": bool(m["reached"]),

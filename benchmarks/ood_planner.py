@@ -68,7 +68,7 @@ def plan_all(files, progress=sys.stderr, expert: bool = False, hand_yaw: bool = 
             from baselines.expert.rollout import rollout
 
             m = rollout("EvaHandrail-v0", seed=1000, scenario=sc, plan=res.plan, wrappers=(StartKick,),
-                        env_kwargs={"hand_yaw": hand_yaw}).metrics
+                        env_kwargs={"hand_yaw": hand_yaw}, paper_controllers=False).metrics
             row.update({"reached": m["reached"], "final_error_m": m["final_error_m"],
                         "final_yaw_error_rad": m["final_yaw_error_rad"],
                         "failure_class": None if m["reached"] else m["failure_class"]})

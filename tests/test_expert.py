@@ -244,8 +244,9 @@ def test_expert_with_the_papers_controllers_reaches_the_goal(plans):
 def test_hand_yaw_expert_on_the_papers_controllers_crawls():
     # the paper's eq37 on free hands under the hand-yaw expert: the held hand's yaw command goes to
     # the tracker's stance servo (seeds 1000..1019 with StartKick: along_rail and multi_rail 20/20;
-    # python -m benchmarks.expert --seeds 20 --paper)
-    res = rollout("EvaHandrail-v0", seed=1000, wrappers=(StartKick,), paper_controllers=True, env_kwargs={"hand_yaw": True})
+    # python -m benchmarks.expert --seeds 20 --paper). It is the hand-yaw expert's default tracker
+    # (EXPERT_PAPER_CONTROLLERS); the 8-entry expert's stays the env's servo.
+    res = rollout("EvaHandrail-v0", seed=1000, wrappers=(StartKick,), env_kwargs={"hand_yaw": True})
     m = res.metrics
     assert m["tracker"] == "PaperHandTracker" and m["success"], m["failure_class"]
     a, lat = np.array(res.log["action"]), np.array(res.log["latched"])
@@ -443,8 +444,10 @@ def test_hand_yaw_expert_commands_the_planned_yaw_and_crawls():
     from baselines.expert.rollout import HAND_YAW_EXPERT, expert_params, plan_for
     from eva_gym.env import HAND_YAW_RANGE_RAD
 
-    res = rollout("EvaHandrail-v0", seed=1000, wrappers=(StartKick,), env_kwargs={"hand_yaw": True})
+    res = rollout("EvaHandrail-v0", seed=1000, wrappers=(StartKick,), env_kwargs={"hand_yaw": True},
+                  paper_controllers=False)
     m = res.metrics
+    assert m["tracker"] == "JointServoTracker"
     assert m["success"], m["failure_class"]
     assert m["slips"] == 0 and m["final_error_m"] <= SUCCESS_POSITION_M
     a = np.array(res.log["action"])
@@ -471,7 +474,7 @@ def test_shadow_replans_observe_without_acting():
     with pytest.raises(ValueError, match="every_s"):
         ShadowReplans(res, every_s=0.0)
     obs = ShadowReplans(res, every_s=4.0)
-    kw = dict(scenario="along_rail", env_kwargs={"hand_yaw": True})
+    kw = dict(scenario="along_rail", env_kwargs={"hand_yaw": True}, paper_controllers=False)
     seen = rollout("EvaHandrail-v0", 1000, on_step=obs, **kw).metrics
     plain = rollout("EvaHandrail-v0", 1000, **kw).metrics
     assert seen["final_error_m"] == plain["final_error_m"] and seen["success"] == plain["success"]

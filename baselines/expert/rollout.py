@@ -100,15 +100,25 @@ def planner_parameters(hand_yaw: bool = False):
     return dataclasses.replace(prm, costs=costs, final_hold_min_s=HAND_YAW_PLANNER["final_hold_min_s"])
 
 
-def paper_tracker(free_hand_tilt: str = "surface"):
-    """The paper's controllers as the env's tracker, as the crawl uses them: eq37 (kp 100, kd 20,
-    null-space kps 100, kds 20) on free hands, with the servo IK's posture in the null space (its
-    free grippers level: ``free_hand_tilt="surface"``; "torso", the posture before 2026-12-21), and
-    the env's joint servo on held hands (:class:`baselines.control.controllers.PaperHandTracker`)."""
+def paper_tracker(free_hand_tilt: str = "surface", law: str = "eq37"):
+    """The paper's controllers as the env's tracker, as the crawl uses them: ``law`` (eq37 by
+    default; eq41, eq42: baselines.control.controllers.LAWS) with kp 100, kd 20, null-space kps
+    100, kds 20 on free hands, with the servo IK's posture in the null space (its free grippers
+    level: ``free_hand_tilt="surface"``; "torso", the posture before 2026-12-21), and the env's
+    joint servo on held hands (:class:`baselines.control.controllers.PaperHandTracker`)."""
     from baselines.control.controllers import ControllerParams, PaperHandTracker
 
-    return PaperHandTracker(ControllerParams(kps=100.0, kds=20.0), latched_law="servo", ik_posture=True,
+    return PaperHandTracker(ControllerParams(law=law, kps=100.0, kds=20.0), latched_law="servo", ik_posture=True,
                             free_hand_tilt=free_hand_tilt)
+
+
+EXPERT_PAPER_CONTROLLERS = {False: False, True: True}
+"""The expert's default tracker by action space (the env's ``hand_yaw``): True, the paper's
+controllers (:func:`paper_tracker`, Eq. 37 on the free hands), where they meet issue 23's bar of
+>= 95 % on 20 held-out seeds of both crawl tasks. Measured with StartKick (python -m
+benchmarks.expert --seeds 20 --paper [--seed0 2000]; results/expert/paper_seeds20*.json): hand-yaw
+1.00 / 1.00 on seeds 1000.. and 2000..; the 8-entry action space 1.00 / 0.85 and 1.00 / 0.90
+(multi_rail's torso strikes a rail after a handover), so it keeps the env's servo tracker."""
 
 
 def expert_params(task=None, paper_controllers: bool = False, hand_yaw: bool = False, **overrides) -> ExpertParams:
@@ -226,7 +236,7 @@ def failure_class(metrics: dict) -> str | None:
 
 def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params: ExpertParams | None = None,
             env_kwargs: dict | None = None, wrappers=(), render: bool = False, env=None,
-            planner_replan: bool = False, paper_controllers: bool = False,
+            planner_replan: bool = False, paper_controllers: bool | None = None,
             scenario=None, on_step=None) -> RolloutResult:
     """One expert episode on any task; metrics per issue 6 (units in the keys), with
     ``failure_class`` (:func:`failure_class`) and ``plan_ok`` / ``plan_failure_reason``.
@@ -244,7 +254,10 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
     ``on_step``: called as ``on_step(expert)`` before each action (an observer, e.g.
     :class:`baselines.expert.replanning.ShadowReplans`).
     ``paper_controllers``: the env's tracker is :func:`paper_tracker` (the paper's laws on the
-    free hands) and the expert's default settings add :data:`PAPER_TRACKER_EXPERT`.
+    free hands) and the expert's default settings add :data:`PAPER_TRACKER_EXPERT`; None (the
+    default): the expert's default tracker, :data:`EXPERT_PAPER_CONTROLLERS` of the action space
+    (the paper's controllers for ``hand_yaw``), when rollout builds the env and ``env_kwargs``
+    names no ``tracker``; with ``env=`` or a named tracker, that env's own tracker.
     An env with ``hand_yaw=True`` (``env_kwargs={"hand_yaw": True}``) runs the hand-yaw expert:
     planned with :func:`planner_parameters` ``(hand_yaw=True)``, settings with
     :data:`HAND_YAW_EXPERT`.
@@ -254,6 +267,10 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
         raise ValueError("rollout: paper_controllers builds its own env; pass env_kwargs, not env")
     if scenario is not None and not own:
         raise ValueError("rollout: scenario= builds the env; with env= the task is that env's scenario")
+    if paper_controllers is None:
+        kw = dict(env_kwargs or {})
+        hand_yaw = bool(kw.get("hand_yaw", gym.spec(env_id).kwargs.get("hand_yaw", False))) if own else False
+        paper_controllers = own and "tracker" not in kw and EXPERT_PAPER_CONTROLLERS[hand_yaw]
     if own:
         kw = dict(env_kwargs or {})
         if scenario is not None:
