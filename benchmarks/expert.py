@@ -13,6 +13,8 @@ that solved), planner_replan_executed_success_rate / planner_replan_executed_tim
 planner's replan from every state the hand-yaw expert visits, every 0.5 s of plan time, in pushed
 and unpushed episodes, none acted on: :func:`replan_executed`; the time is the whole replan call's,
 median, p95, the number of tries, failed tries included, and how many needed the terminal set),
+expert_push_survival (issue 23: the push study's success with the hand-yaw expert on its default
+tracker, the paper's Eq. 37; it does not replan),
 expert_episode_wall_s, and (full, or ``--paper``) expert_success_rate_paper_controllers: the same
 seeds with the paper's controllers as the env's tracker (baselines.expert.rollout.paper_tracker),
 and expert_success_rate_paper_controllers_hand_yaw: with them under the hand-yaw expert (the env's
@@ -26,7 +28,7 @@ expert_success_rate_hand_yaw (and expert_failure_classes_hand_yaw): the same see
 expert (the env's ``hand_yaw=True``: the planned yaw commanded in single support; planned with
 baselines.expert.rollout.planner_parameters(hand_yaw=True), settings HAND_YAW_EXPERT).
 
-    python -m benchmarks.expert [--full] [--scenario FILE.yaml ...] [--seeds N] [--seed0 S] [--paper]
+    python -m benchmarks.expert [--full] [--scenario FILE.yaml ...] [--seeds N] [--seed0 S] [--paper [--law eq41]]
 
 ``--scenario`` adds tasks (any Scenario file, run in EvaHandrail-v0 with ``scenario=``): each is
 planned in process (baselines.expert.rollout.plan_for) and run with the same expert settings as the
@@ -97,7 +99,8 @@ def tasks(scenario_files=()) -> dict:
     return out
 
 
-def run(quick: bool, scenario_files=(), n_seeds: int | None = None, paper: bool = False, seed0: int = SEED0) -> dict:
+def run(quick: bool, scenario_files=(), n_seeds: int | None = None, paper: bool = False, seed0: int = SEED0,
+        law: str = "eq37") -> dict:
     seeds = range(seed0, seed0 + (n_seeds or (5 if quick else 20)))
     out = {k: {} for k in ("expert_success_rate", "expert_final_error_m", "expert_final_yaw_error_rad",
                            "expert_max_grasp_point_error_m", "expert_slip_free_rate", "expert_episode_wall_s",
@@ -108,6 +111,7 @@ def run(quick: bool, scenario_files=(), n_seeds: int | None = None, paper: bool 
         out["expert_push_success_rate_planner"] = {}
         out["expert_planner_replan_success_rate"] = {}
         out["planner_replan_executed_success_rate"] = {}
+        out["expert_push_survival"] = {}
         out["planner_replan_executed_time_s"] = {}
         out["expert_push_success_rate_noreplan"] = {}
     if paper or not quick:
@@ -134,6 +138,9 @@ def run(quick: bool, scenario_files=(), n_seeds: int | None = None, paper: bool 
                                                                        planner_replan=True)
             tries = [r["success"] for m in ms_p for r in m["planner_replans"] if r["iterations"] > 0]
             out["expert_planner_replan_success_rate"][key] = float(np.mean(tries)) if tries else float("nan")
+            # issue 23's push survival: the default hand-yaw expert (the paper's Eq. 37, no replanning)
+            _, out["expert_push_survival"][key] = _rate(env_id, scen, seeds, (StartKick, TorsoPush),
+                                                        paper_controllers=True, hand_yaw=True)
             rate, times = replan_executed(env_id, scen, seeds)
             out["planner_replan_executed_success_rate"][key] = rate
             out["planner_replan_executed_time_s"][key] = times
@@ -142,7 +149,7 @@ def run(quick: bool, scenario_files=(), n_seeds: int | None = None, paper: bool 
         if paper or not quick:
             for suffix, hy in (("", False), ("_hand_yaw", True)):
                 ms_c, out[f"expert_success_rate_paper_controllers{suffix}"][key] = _rate(
-                    env_id, scen, seeds, (StartKick,), paper_controllers=True, hand_yaw=hy)
+                    env_id, scen, seeds, (StartKick,), paper_controllers=law, hand_yaw=hy)
                 out[f"expert_failure_classes_paper_controllers{suffix}"][key] = dict(
                     Counter(m["failure_class"] for m in ms_c if m["failure_class"]))
     return out
@@ -156,6 +163,10 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", nargs="*", default=(), metavar="FILE", help="more tasks: Scenario YAML files")
     ap.add_argument("--seeds", type=int, default=None, help="number of seeds (default 5 or 20 with --full)")
     ap.add_argument("--seed0", type=int, default=SEED0, help=f"the first seed (default {SEED0})")
+    from baselines.control.controllers import LAWS
+
+    ap.add_argument("--law", default="eq37", choices=LAWS,
+                    help="the paper's law on the free hands for the --paper keys (default eq37)")
     ap.add_argument("--paper", action="store_true",
                     help="also the paper's controllers as the tracker, with the 8-entry and the hand-yaw expert (in --full too)")
     a = ap.parse_args(argv)
@@ -163,7 +174,10 @@ def main(argv=None) -> int:
         ap.error(f"--seeds: expected an integer >= 1, got {a.seeds}")
     if a.seed0 < 0:
         ap.error(f"--seed0: expected an integer >= 0, got {a.seed0}")
-    print(json.dumps(run(not a.full, a.scenario, a.seeds, a.paper, a.seed0), indent=1, default=float))
+    out = run(not a.full, a.scenario, a.seeds, a.paper, a.seed0, a.law)
+    if a.paper or a.full:
+        out["paper_controllers_law"] = a.law
+    print(json.dumps(out, indent=1, default=float))
     return 0
 
 

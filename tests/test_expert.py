@@ -239,6 +239,8 @@ def test_expert_with_the_papers_controllers_reaches_the_goal(plans):
     with pytest.raises(ValueError, match="paper_controllers"):
         import gymnasium as gym
         rollout(env=gym.make("EvaHandrail-v0"), paper_controllers=True)
+    with pytest.raises(ValueError, match="paper_controllers = 'eq99'; allowed: .*eq37, eq41, eq42"):
+        rollout("EvaHandrail-v0", paper_controllers="eq99")
 
 
 def test_hand_yaw_expert_on_the_papers_controllers_crawls():

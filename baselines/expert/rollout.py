@@ -236,7 +236,7 @@ def failure_class(metrics: dict) -> str | None:
 
 def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params: ExpertParams | None = None,
             env_kwargs: dict | None = None, wrappers=(), render: bool = False, env=None,
-            planner_replan: bool = False, paper_controllers: bool | None = None,
+            planner_replan: bool = False, paper_controllers: bool | str | None = None,
             scenario=None, on_step=None) -> RolloutResult:
     """One expert episode on any task; metrics per issue 6 (units in the keys), with
     ``failure_class`` (:func:`failure_class`) and ``plan_ok`` / ``plan_failure_reason``.
@@ -254,7 +254,8 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
     ``on_step``: called as ``on_step(expert)`` before each action (an observer, e.g.
     :class:`baselines.expert.replanning.ShadowReplans`).
     ``paper_controllers``: the env's tracker is :func:`paper_tracker` (the paper's laws on the
-    free hands) and the expert's default settings add :data:`PAPER_TRACKER_EXPERT`; None (the
+    free hands; True: Eq. 37, or a law's name, "eq37", "eq41", "eq42") and the expert's default
+    settings add :data:`PAPER_TRACKER_EXPERT`; None (the
     default): the expert's default tracker, :data:`EXPERT_PAPER_CONTROLLERS` of the action space
     (the paper's controllers for ``hand_yaw``), when rollout builds the env and ``env_kwargs``
     names no ``tracker``; with ``env=`` or a named tracker, that env's own tracker.
@@ -263,6 +264,12 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
     :data:`HAND_YAW_EXPERT`.
     """
     own = env is None
+    if isinstance(paper_controllers, str):
+        from baselines.control.controllers import LAWS
+
+        if paper_controllers not in LAWS:
+            raise ValueError(f"rollout: paper_controllers = {paper_controllers!r}; allowed: True, False, None "
+                             f"or one of {', '.join(LAWS)}")
     if paper_controllers and not own:
         raise ValueError("rollout: paper_controllers builds its own env; pass env_kwargs, not env")
     if scenario is not None and not own:
@@ -276,7 +283,7 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
         if scenario is not None:
             kw["scenario"] = scenario
         if paper_controllers:
-            kw.setdefault("tracker", paper_tracker())
+            kw.setdefault("tracker", paper_tracker(law="eq37" if paper_controllers is True else paper_controllers))
         if render:
             kw.setdefault("render_mode", "rgb_array")
         env = gym.make(env_id, **kw)
