@@ -11,7 +11,7 @@ fallback, or not at all), expert_planner_replan_success_rate (of the replans the
 attempted in those episodes, not refused before solving for a schedule mismatch, the fraction
 that solved), planner_replan_executed_success_rate / planner_replan_executed_time_s (issue 23: the
 planner's replan from every state the hand-yaw expert visits, every 0.5 s of plan time, in pushed
-and unpushed episodes, none acted on: :func:`replan_executed`; the time is the whole replan call's,
+and unpushed episodes of the first REPLAN_SEEDS seeds, none acted on: :func:`replan_executed`; the time is the whole replan call's,
 median, p95, the number of tries, failed tries included, and how many needed the terminal set),
 expert_push_survival (issue 23: the push study's success with the hand-yaw expert on its default
 tracker, the paper's Eq. 37; it does not replan),
@@ -61,6 +61,11 @@ def _rate(env_id, scenario, seeds, wrappers, planner_replan=False, paper_control
                   env_kwargs={"hand_yaw": hand_yaw}).metrics
           for s in seeds]
     return ms, float(np.mean([m["success"] for m in ms]))
+
+
+REPLAN_SEEDS = 2
+"""The full run's replan measure takes the first this many seeds (pushed and not: 4 episodes, about
+80-120 replans of up to 3 tries each per task)."""
 
 
 def replan_executed(env_id, scenario, seeds, every_s: float = 0.5) -> tuple[float, dict]:
@@ -141,7 +146,7 @@ def run(quick: bool, scenario_files=(), n_seeds: int | None = None, paper: bool 
             # issue 23's push survival: the default hand-yaw expert (the paper's Eq. 37, no replanning)
             _, out["expert_push_survival"][key] = _rate(env_id, scen, seeds, (StartKick, TorsoPush),
                                                         paper_controllers=True, hand_yaw=True)
-            rate, times = replan_executed(env_id, scen, seeds)
+            rate, times = replan_executed(env_id, scen, list(seeds)[:REPLAN_SEEDS])
             out["planner_replan_executed_success_rate"][key] = rate
             out["planner_replan_executed_time_s"][key] = times
             _, out["expert_push_success_rate_noreplan"][key] = _rate(env_id, scen, seeds, (StartKick, TorsoPush),

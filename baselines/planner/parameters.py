@@ -219,8 +219,9 @@ class PlannerParameters:
     sets below, it is what makes the late replans of an executed crawl solvable: there a grasp
     latched 7-15 mm along its rail from the planned point leaves the final double support's
     forces no freedom to end exactly at rest on the goal (measured 2026-12-21 on the hand-yaw
-    expert's visited states of along_rail, t >= 7.5 s of 10: 0 of 16 replans solved with the exact
-    goal; results/planner/README.md, "Receding horizon"). 0 keeps the exact goal."""
+    expert's visited states of along_rail, t = 8 and 9 s of 10: 0 of 8 replans from the plan's own
+    state with the executed holds solved with the exact goal, 6 of 8 with the set;
+    results/planner/README.md, "Receding horizon"). 0 keeps the exact goal."""
     replan_goal_tol_rad: float = 0.02
     """A replan's terminal set, attitude: each Euler angle within this of the goal's (rad)."""
     replan_rest_tol_mps: float = 0.01
