@@ -455,7 +455,8 @@ def test_expert_benchmark_cli_refuses_bad_seeds(capsys):
     import benchmarks.expert as be
 
     for argv, says in ((["--seeds", "0"], "--seeds: expected an integer >= 1"),
-                       (["--seed0", "-1"], "--seed0: expected an integer >= 0")):
+                       (["--seed0", "-1"], "--seed0: expected an integer >= 0"),
+                       (["--paper", "--law", "eq99"], "--law: invalid choice: 'eq99'")):
         with pytest.raises(SystemExit) as e:
             be.main(argv)
         assert e.value.code == 2 and says in capsys.readouterr().err
