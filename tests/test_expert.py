@@ -137,9 +137,8 @@ def test_planner_replan_from_the_executed_state():
     # the executed torso's velocity is far off the plan's (servo oscillation, 3-6 cm/s; see
     # replanning.py): hand over the position only, where the warm start converges
     rp = PlannerReplanner(res, handover=("r",))
-    # no drift-triggered replan before the one under test (the first, at 2.44 s in single support,
-    # now solves in the replan's terminal set and would change the schedule held at 3.5 s)
-    ex = PlanExpert(res.plan, env, expert_params("along_rail", replan_threshold_m=1.0), replanner=rp)
+    assert not rp.fallbacks  # the exact try only: see PlannerReplanner.fallbacks
+    ex = PlanExpert(res.plan, env, expert_params("along_rail"), replanner=rp)
     obs, info = env.reset(seed=0)
     ex.reset()
     while u.data.time < 3.5 - 1e-9:

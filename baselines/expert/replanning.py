@@ -123,9 +123,16 @@ class PlannerReplanner:
 
     HANDOVER = ("r", "v", "yaw")
 
-    def __init__(self, result, min_interval_s: float = 0.5, handover=HANDOVER):
+    def __init__(self, result, min_interval_s: float = 0.5, handover=HANDOVER, fallbacks: bool = False):
         if result is None or not result.success or result.warm is None:
             raise ValueError("PlannerReplanner: needs a successful PlanResult from plan_scenario (with its solver state)")
+        self.fallbacks = bool(fallbacks)
+        """Hand the replan its terminal set and cold-barrier retry (``replan(..., fallbacks=True)``).
+        Off: measured 2026-12-21 on the push study (along_rail, seeds 1000..1019, 20 N x 0.2 s), the
+        8-entry expert acting on the replans those make solvable (24 of 77 tries) succeeded on 0 of
+        20 seeds (15 missed grasps, 5 slips), against 20 of 20 with the exact try alone, whose
+        failures leave the drift to the expert's local blend. The expert cannot yet follow a
+        replanned crawl that ends off the goal or whose grasps moved."""
         bad = [k for k in handover if k not in self.HANDOVER]
         if bad:
             raise ValueError(f"PlannerReplanner.handover: unknown {bad}; allowed: {', '.join(self.HANDOVER)}")
@@ -161,7 +168,7 @@ class PlannerReplanner:
         state, dr = handover_state(expert, plan, t, self.handover)
         t_n = float(nodes[max(k, 1)])
         t0 = time.perf_counter()
-        q = replan(self.current, t, state, holds=measured_holds(env))
+        q = replan(self.current, t, state, holds=measured_holds(env), fallbacks=self.fallbacks)
         row = {"t_s": t, "t_node_s": t_n, "success": bool(q.success), "reason": q.reason[:200],
                "solve_time_s": time.perf_counter() - t0,
                "iterations": sum(a["iterations"] for a in q.attempts),

@@ -289,7 +289,8 @@ def plan_scenario(scenario, params: PlannerParameters | None = None, robot: Robo
     return PlanResult(True, "", best, attempts, time.perf_counter() - t0, warm=best_warm)
 
 
-def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: dict | None = None) -> PlanResult:
+def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: dict | None = None,
+           fallbacks: bool = True) -> PlanResult:
     """Re-solve the rest of a plan from a (measured) torso state, warm-started (receding horizon).
 
     ``holds`` {hand: point_W (3,), m} gives where the hands that hold *now* actually hold (an
@@ -316,6 +317,7 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: d
     and ``PlannerParameters.replan_retry`` is on, a last try starts IPOPT's own (cold, adaptive)
     barrier from the same primal point, capped at ``replan_retry_max_iter`` and the replan's
     CPU time (its row has ``retry`` True; its solver is built the first time it is needed).
+    ``fallbacks=False``: the exact warm try only.
 
     Limit (measured, see results/planner/README.md): from the plan's own state it re-converges
     in ~5 iterations; from a perturbed state the correction must come from the force nodes
@@ -391,7 +393,9 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: d
     rows = []
     terminal = terminal_tolerances(form.prm)
     widen = any(v > 0 for v in terminal.values())
-    tries = [(False, False)] + ([(True, False)] if widen else []) + ([(widen, True)] if form.prm.replan_retry else [])
+    tries = [(False, False)]
+    if fallbacks:
+        tries += ([(True, False)] if widen else []) + ([(widen, True)] if form.prm.replan_retry else [])
     for wide, retry in tries:
         lbx_k, ubx_k = lbx.copy(), ubx.copy()
         if wide:
