@@ -52,11 +52,26 @@ def torso_twist_W(env) -> tuple[np.ndarray, np.ndarray]:
     return d.qvel[0:3].copy(), R @ d.qvel[3:6]
 
 
-def handover_state(expert, plan, t: float, handover=("r", "v", "yaw")) -> tuple[dict, float]:
+HANDOVER = ("r", "v", "yaw")
+"""The measured deviations a replan can be handed (the rest follow the plan): the torso position,
+its velocity, the yaw (and yaw rate)."""
+
+
+def _check(owner: str, result, handover) -> tuple:
+    """The replanners' shared argument checks; returns ``handover`` as a tuple."""
+    if result is None or not result.success or result.warm is None:
+        raise ValueError(f"{owner}: needs a successful PlanResult from plan_scenario (with its solver state)")
+    bad = [k for k in handover if k not in HANDOVER]
+    if bad:
+        raise ValueError(f"{owner}.handover: unknown {bad}; allowed: {', '.join(HANDOVER)}")
+    return tuple(handover)
+
+
+def handover_state(expert, plan, t: float, handover=HANDOVER) -> tuple[dict, float, float]:
     """The measured state handed to :func:`baselines.planner.solve.replan` at plan time t (see the
     module docstring): ``plan``'s own state at the replan node plus the deviation measured now
-    against the expert's reference, for the entries in ``handover``; and the torso origin's
-    drift from that reference (m)."""
+    against the expert's reference, for the entries in ``handover``; the torso origin's drift
+    from that reference (m); and the replan node's time t_n (s)."""
     env = expert.env
     nodes = plan.t_nodes
     k = int(np.searchsorted(nodes, t - 1e-9))
@@ -80,7 +95,7 @@ def handover_state(expert, plan, t: float, handover=("r", "v", "yaw")) -> tuple[
     if "yaw" in handover:
         state["rpy"] = S["rpy"][1] + np.array([0.0, 0.0, dyaw])
         state["L"] = S["L"][1] + np.array([0.0, 0.0, env.robot.inertia_nominal_B[2, 2] * dwz])
-    return state, float(np.linalg.norm(dr))
+    return state, float(np.linalg.norm(dr)), t_n
 
 
 class ShadowReplans:
@@ -92,12 +107,11 @@ class ShadowReplans:
     time of the whole replan call, IPOPT iterations over its attempts, whether the terminal set
     was needed). The expert is not touched: it runs as it would without the observer."""
 
-    def __init__(self, result, every_s: float = 0.5, handover=("r", "v", "yaw")):
-        if result is None or not result.success or result.warm is None:
-            raise ValueError("ShadowReplans: needs a successful PlanResult from plan_scenario (with its solver state)")
+    def __init__(self, result, every_s: float = 0.5, handover=HANDOVER):
+        self.handover = _check("ShadowReplans", result, handover)
         if not every_s > 0:
             raise ValueError(f"ShadowReplans.every_s: must be > 0 s, got {every_s!r}")
-        self.result, self.every_s, self.handover = result, float(every_s), tuple(handover)
+        self.result, self.every_s = result, float(every_s)
         self.log: list[dict] = []
         self._next = 0.0
 
@@ -108,7 +122,7 @@ class ShadowReplans:
         if t < self._next or t >= self.result.plan.duration_s - 1e-9:
             return
         self._next = t + self.every_s
-        state, drift = handover_state(expert, self.result.plan, t, self.handover)
+        state, drift, _ = handover_state(expert, self.result.plan, t, self.handover)
         t0 = time.perf_counter()
         q = replan(self.result, t, state, holds=measured_holds(expert.env))
         self.log.append({"t_s": t, "success": bool(q.success), "reason": q.reason[:200],
@@ -121,11 +135,11 @@ class ShadowReplans:
 class PlannerReplanner:
     """Calls the planner's warm-started replan from the executed state; see the module docstring."""
 
-    HANDOVER = ("r", "v", "yaw")
+    HANDOVER = HANDOVER
 
     def __init__(self, result, min_interval_s: float = 0.5, handover=HANDOVER, fallbacks: bool = False):
-        if result is None or not result.success or result.warm is None:
-            raise ValueError("PlannerReplanner: needs a successful PlanResult from plan_scenario (with its solver state)")
+        self.handover = _check("PlannerReplanner", result, handover)
+        """Which measured deviations are handed to the planner (:data:`HANDOVER`)."""
         self.fallbacks = bool(fallbacks)
         """Hand the replan its terminal set and cold-barrier retry (``replan(..., fallbacks=True)``).
         Off: measured 2026-12-21 on the push study (along_rail, seeds 1000..1019, 20 N x 0.2 s), the
@@ -133,12 +147,6 @@ class PlannerReplanner:
         20 seeds (15 missed grasps, 5 slips), against 20 of 20 with the exact try alone, whose
         failures leave the drift to the expert's local blend. The expert cannot yet follow a
         replanned crawl that ends off the goal or whose grasps moved."""
-        bad = [k for k in handover if k not in self.HANDOVER]
-        if bad:
-            raise ValueError(f"PlannerReplanner.handover: unknown {bad}; allowed: {', '.join(self.HANDOVER)}")
-        self.handover = tuple(handover)
-        """Which measured deviations are handed to the planner (the rest follow the plan): the
-        torso position, its velocity, the yaw (and yaw rate)."""
         self.initial = result
         self.min_interval_s = float(min_interval_s)
         self.reset()
@@ -160,13 +168,11 @@ class PlannerReplanner:
         env = expert.env
         plan = self.current.plan
         nodes = plan.t_nodes
-        k = int(np.searchsorted(nodes, t - 1e-9))
-        if k >= len(nodes) - 1:
+        if int(np.searchsorted(nodes, t - 1e-9)) >= len(nodes) - 1:
             self.log.append({"t_s": t, "t_node_s": float(nodes[-1]), "success": False, "reason": "too late: no segment left",
                              "solve_time_s": 0.0, "iterations": 0, "drift_m": float("nan")})
             return None
-        state, dr = handover_state(expert, plan, t, self.handover)
-        t_n = float(nodes[max(k, 1)])
+        state, dr, t_n = handover_state(expert, plan, t, self.handover)
         t0 = time.perf_counter()
         q = replan(self.current, t, state, holds=measured_holds(env), fallbacks=self.fallbacks)
         row = {"t_s": t, "t_node_s": t_n, "success": bool(q.success), "reason": q.reason[:200],

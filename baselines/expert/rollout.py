@@ -274,12 +274,11 @@ def rollout(env_id: str = "EvaHandrail-v0", seed: int = 0, *, plan=None, params:
         raise ValueError("rollout: paper_controllers builds its own env; pass env_kwargs, not env")
     if scenario is not None and not own:
         raise ValueError("rollout: scenario= builds the env; with env= the task is that env's scenario")
+    kw = dict(env_kwargs or {})
     if paper_controllers is None:
-        kw = dict(env_kwargs or {})
-        hand_yaw = bool(kw.get("hand_yaw", gym.spec(env_id).kwargs.get("hand_yaw", False))) if own else False
-        paper_controllers = own and "tracker" not in kw and EXPERT_PAPER_CONTROLLERS[hand_yaw]
+        paper_controllers = (own and "tracker" not in kw and EXPERT_PAPER_CONTROLLERS[
+            bool(kw.get("hand_yaw", gym.spec(env_id).kwargs.get("hand_yaw", False)))])
     if own:
-        kw = dict(env_kwargs or {})
         if scenario is not None:
             kw["scenario"] = scenario
         if paper_controllers:

@@ -399,7 +399,7 @@ def replan(previous: PlanResult, t_s: float, state: dict | None = None, holds: d
     for wide, retry in tries:
         lbx_k, ubx_k = lbx.copy(), ubx.copy()
         if wide:
-            _terminal_set(form, lbx_k, ubx_k)
+            _terminal_set(form, terminal, lbx_k, ubx_k)
         res = _replan_solve(form, sol, x_prev, (lbx_k, ubx_k, lbg.copy(), ubg.copy()), pv, t_n,
                             terminal if wide else None, rows, t0, retry)
         if res.success:
@@ -455,22 +455,21 @@ def terminal_tolerances(prm: PlannerParameters) -> dict:
             "final_velocity_mps": prm.replan_rest_tol_mps, "final_angular_momentum_Nms": prm.replan_rest_tol_Nms}
 
 
-def _terminal_set(form: Formulation, lbx: np.ndarray, ubx: np.ndarray) -> None:
+def _terminal_set(form: Formulation, terminal: dict, lbx: np.ndarray, ubx: np.ndarray) -> None:
     """Widen the fixed goal-at-rest bounds of the last node (BoundaryConditions) to the replan's
     terminal set: a box inscribed in each ball of :func:`terminal_tolerances` (per axis tol/sqrt 3
     for the position, velocity and momentum norms; per Euler angle the attitude's). The bound
     multipliers stay warm: zeroed, the replans from the expert's visited states of along_rail
     took 40-55 iterations instead of 15-21 and solved less often (28 / 36 against 34 / 36)."""
-    prm, nlp = form.prm, form.nlp
-    sx, sth = nlp.slices["X"], nlp.slices["TH"]
-    last = sx.stop - 9
-    for off, tol in ((0, prm.replan_goal_tol_m), (3, prm.replan_rest_tol_mps), (6, prm.replan_rest_tol_Nms)):
+    sx, sth = form.nlp.slices["X"], form.nlp.slices["TH"]
+    last = sx.stop - 9  # the last node's (r, v, L)
+    for off, key in ((0, "goal_position_m"), (3, "final_velocity_mps"), (6, "final_angular_momentum_Nms")):
         i = last + off + np.arange(3)
-        lbx[i] -= tol / np.sqrt(3.0)
-        ubx[i] += tol / np.sqrt(3.0)
+        lbx[i] -= terminal[key] / np.sqrt(3.0)
+        ubx[i] += terminal[key] / np.sqrt(3.0)
     i = np.arange(sth.stop - 3, sth.stop)
-    lbx[i] -= prm.replan_goal_tol_rad
-    ubx[i] += prm.replan_goal_tol_rad
+    lbx[i] -= terminal["goal_attitude_rad"]
+    ubx[i] += terminal["goal_attitude_rad"]
 
 
 def _apply_holds(form: Formulation, plan: Plan, sched: dict, t_n: float, holds: dict, pv: np.ndarray, fix) -> str:
