@@ -110,18 +110,21 @@ class DemoReplayBuffer(ReplayBuffer):
 
 
 def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int = 256, lr: float = 1e-3,
-                    vecnormalize=None, seed: int = 0) -> list[float]:
+                    vecnormalize=None, seed: int = 0, set_statistics: bool = True) -> list[float]:
     """Pretrain an SB3 PPO or SAC policy on (obs, action) pairs; returns the loss per epoch.
 
     PPO: maximize the Gaussian policy's log-likelihood of the expert actions. SAC: regress the
     actor's deterministic (tanh-squashed) action on them. With VecNormalize the demo observations
-    set the running statistics first, so the policy is cloned on what it will see.
+    set the running statistics first, so the policy is cloned on what it will see
+    (``set_statistics=False``: normalize with the statistics as they are, e.g. DAgger's later
+    iterations, whose warm-started clone must see the inputs it was trained on).
     """
     obs = demos.obs
-    if vecnormalize is not None:
+    if vecnormalize is not None and set_statistics:
         vecnormalize.obs_rms.mean = obs.mean(axis=0)
         vecnormalize.obs_rms.var = obs.var(axis=0) + 1e-8
         vecnormalize.obs_rms.count = float(len(obs))
+    if vecnormalize is not None:
         obs = vecnormalize.normalize_obs(obs)
     device = model.device
     obs_t = th.as_tensor(obs, dtype=th.float32, device=device)

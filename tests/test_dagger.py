@@ -1,0 +1,126 @@
+"""DAgger (train/dagger.py): its settings are checked before anything runs, the expert's takeover
+keeps the learner's mistakes out of the executed actions, and a run folder is an ordinary PPO run."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from train.config import ConfigError
+from train.dagger import GRASP_ENTRIES, DaggerConfig, EpisodeExpert, collect_episode, resolve, train_dagger
+
+
+def test_settings_are_checked_by_name():
+    cfg = resolve("EvaHandrail-v0")
+    assert isinstance(cfg, DaggerConfig) and cfg.demo_episodes >= 1
+    assert resolve("EvaHandrail-v0", {"iterations": 2.0}).iterations == 2  # YAML's 2.0 is an integer
+    with pytest.raises(ConfigError, match="unknown setting.*beta_0"):
+        resolve("EvaHandrail-v0", {"beta_0": 0.5})
+    with pytest.raises(ConfigError, match=r"beta0: expected a number >= 0 and <= 1, got 2"):
+        resolve("EvaHandrail-v0", {"beta0": 2})
+    with pytest.raises(ConfigError, match="episodes_per_iteration: expected an integer >= 1"):
+        resolve("EvaHandrail-v0", {"episodes_per_iteration": 0})
+    with pytest.raises(ConfigError, match="expert: unknown ExpertParams field.*stance_gain"):
+        resolve("EvaHandrail-v0", {"expert": {"stance_gain": 1.0}})
+    with pytest.raises(ConfigError, match="expert: ExpertParams.replan"):
+        resolve("EvaHandrail-v0", {"expert": {"replan": "no"}})
+    with pytest.raises(ConfigError, match="no entry for 'EvaReach-v0'"):
+        resolve("EvaReach-v0")
+    with pytest.raises(ConfigError, match="DAgger needs the planner's expert"):
+        train_dagger("EvaReach-v0", "/nonexistent/run")
+
+
+def test_beta_schedule():
+    cfg = resolve("EvaHandrail-v0", {"beta0": 0.4, "beta_decay": 0.5})
+    assert [cfg.beta(i) for i in range(4)] == pytest.approx([1.0, 0.4, 0.2, 0.1])
+
+
+def _env():
+    from baselines.expert.demos import make_env
+
+    return make_env("EvaHandrail-v0")
+
+
+def test_the_expert_alone_reaches_the_goal_and_its_labels_are_what_ran():
+    env = _env()
+    try:
+        rec = collect_episode(env, EpisodeExpert("EvaHandrail-v0", env), seed=3, beta=1.0)
+    finally:
+        env.close()
+    assert rec["success"] and rec["final_position_error_m"] <= 0.03
+    assert rec["learner_steps"] == 0 and rec["takeover_steps"] == 0
+    assert rec["labels"].shape == (rec["steps"], 8) and rec["obs"].shape == (rec["steps"], 67)
+    assert set(np.unique(rec["labels"][:, list(GRASP_ENTRIES)])) <= {-1.0, 1.0}
+
+
+def test_the_expert_takes_over_a_release_it_would_not_make():
+    """A learner that opens both grippers at once lets go of the rail for good; with the grasp
+    takeover the expert keeps its held hands closed, and the crawl is the expert's."""
+    release_all = lambda obs: np.array([0, 0, 0, -1, 0, 0, 0, -1], np.float32)  # noqa: E731
+    env = _env()
+    try:
+        ex = EpisodeExpert("EvaHandrail-v0", env)
+        free = collect_episode(env, ex, seed=3, beta=0.0, learner=release_all)
+        shielded = collect_episode(env, ex, seed=3, beta=0.0, learner=release_all, takeover_grasp=True)
+    finally:
+        env.close()
+    latched = slice(52, 54)
+    assert free["takeover_steps"] == 0 and free["learner_steps"] == free["steps"]
+    assert not free["obs"][-1, latched].any() and free["final_position_error_m"] > 0.3 and not free["success"]
+    assert shielded["takeover_steps"] == shielded["steps"] and shielded["learner_steps"] == 0
+    assert shielded["success"] and shielded["final_position_error_m"] <= 0.03
+
+
+def test_a_small_run_is_an_ordinary_ppo_run(tmp_path):
+    from train.run import load_run
+
+    out = train_dagger("EvaHandrail-v0", tmp_path / "run", seed=1, progress=False,
+                       overrides={"demo_episodes": 1, "iterations": 1, "episodes_per_iteration": 1, "bc_epochs": 2,
+                                  "bc_epochs_per_iteration": 1, "eval_episodes": 1})
+    rows = json.loads((out / "dagger.json").read_text())
+    assert [r["iteration"] for r in rows] == [0, 1] and rows[1]["beta"] == pytest.approx(resolve("EvaHandrail-v0").beta0)
+    z = np.load(out / "labels.npz")
+    assert len(z["labels"]) == sum(r["labels"] for r in rows) == len(z["observations"])
+    assert list(np.unique(z["iteration"])) == [0, 1]
+    cfg = yaml.safe_load((out / "config.yml").read_text())
+    assert cfg["method"] == "dagger" and cfg["dagger"]["iterations"] == 1 and cfg["timesteps"] == len(z["labels"])
+    model, vecnorm, _ = load_run(out)
+    assert vecnorm is not None and model.predict(vecnorm.normalize_obs(z["observations"][0]), deterministic=True)[0].shape == (8,)
+    assert len(json.loads((out / "evaluations.json").read_text())) == 1
+
+
+@pytest.mark.parametrize("args,match", [
+    (["--env", "EvaReach-v0"], "no entry for 'EvaReach-v0'"),
+    (["--env", "EvaHandrail-v0", "--hyperparams", "beta0=2"], "beta0: expected a number"),
+    (["--env", "EvaHandrail-v0", "--hyperparams", "nope=1"], "unknown setting"),
+])
+def test_cli_refuses_bad_input(tmp_path, args, match):
+    r = subprocess.run([sys.executable, "-m", "train.dagger", *args, "--out", str(tmp_path / "r")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and match in r.stderr, r.stderr
+    assert not (tmp_path / "r").exists()
+
+
+def test_the_expert_takes_over_once_the_torso_drifts_off_the_plan():
+    """A learner that holds both rails and pushes both hand targets forward drags the torso off
+    the plan; with ``takeover_drift_m`` the expert acts from the step the drift passes it on."""
+    push = lambda obs: np.array([0.5, 0, 0, 1, 0.5, 0, 0, 1], np.float32)  # noqa: E731
+    env = _env()
+    try:
+        ex = EpisodeExpert("EvaHandrail-v0", env)
+        free = collect_episode(env, ex, seed=3, beta=0.0, learner=push)
+        gated = collect_episode(env, ex, seed=3, beta=0.0, learner=push, takeover_drift_m=0.05)
+    finally:
+        env.close()
+    assert free["takeover_steps"] == 0 and free["learner_steps"] == free["steps"]
+    assert 0 < gated["learner_steps"] < 0.2 * gated["steps"] and gated["takeover_steps"] > 0
+    assert gated["learner_steps"] + gated["takeover_steps"] == gated["steps"]
+
+
+def test_a_settings_file_missing_a_key_is_refused(tmp_path):
+    f = tmp_path / "dagger.yml"
+    f.write_text("EvaHandrail-v0: {demo_episodes: 2}\n")
+    with pytest.raises(ConfigError, match=r"dagger.yml EvaHandrail-v0: missing setting\(s\) \['demo_action_noise'"):
+        resolve("EvaHandrail-v0", path=f)

@@ -1,0 +1,403 @@
+"""DAgger on SB3's policies: the planner's expert relabels the states the learner visits.
+
+    python -m train.dagger --env EvaHandrail-v0 [--out DIR] [--seed S] [--hyperparams key=value ...]
+
+Iteration 0 rolls the expert out itself (with ``demo_action_noise``: DART) on ``demo_episodes``
+kicked starts and behaviour-clones a PPO policy on what it did. Every later iteration rolls out a
+mixture: at each step the expert's action is executed with probability ``beta`` (``beta0`` in
+iteration 1, times ``beta_decay`` per iteration), the learner's deterministic action otherwise. In
+every step of every episode the expert is asked what it would do in the state the robot is in, and
+that label is recorded, with the episode's own plan (the expert is stateful: its plan clock,
+integrators and grasp logic follow the executed state, as in DART). The aggregate of all labels is
+cloned again (``bc_epochs_per_iteration`` more epochs, warm-started), and so on (Ross et al. 2011).
+
+The run folder is an ordinary PPO run (:func:`train.run.load_run` loads it; ``python -m
+train.evaluate RUN``, :mod:`train.policies` and ``python -m train --init-from`` take it):
+``model.zip``, ``vecnormalize.pkl`` (observation statistics of iteration 0's data, then frozen),
+``config.yml`` (the resolved settings under ``dagger``), ``dagger.json`` (per iteration: episodes,
+labels, learner and takeover steps, how often the episodes reached the goal, BC loss),
+``labels.npz`` (the aggregate: ``observations``, the expert's ``labels``, ``iteration``) and the evaluation files of
+:func:`train.run.train` (``evaluations.json``, ``eval_curve.png``; x axis: env steps collected).
+
+Settings live in ``train/hyperparams/dagger.yml`` (per env id); :class:`DaggerConfig` checks them.
+The crawl family (``EvaCrawl-v0``/``v1``) draws a task per reset and plans it
+(:func:`baselines.expert.rollout.plan_for`, cached per task seed in the process); a task the
+planner cannot solve is skipped and counted.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import time
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from eva_gym import cli
+from train.config import ConfigError, parse_override, policy_kwargs
+
+PROG = "python -m train.dagger"
+RETRAIN = ("warm", "scratch")
+GRASP_ENTRIES = (3, 7)
+"""The grasp commands' indices in the hand_target action (eva_gym.env's action table)."""
+
+
+@dataclass
+class DaggerConfig:
+    """DAgger's settings: the values live in ``train/hyperparams/dagger.yml`` (per env id, every
+    field; :func:`resolve` reads them), units in the names."""
+
+    demo_episodes: int
+    """Iteration 0: expert-executed episodes."""
+    demo_action_noise: float
+    """...executed with this much Gaussian action noise (DART; 0: clean)."""
+    iterations: int
+    """DAgger iterations after iteration 0."""
+    episodes_per_iteration: int
+    beta0: float
+    """Probability that a step executes the expert's action, in iteration 1."""
+    beta_decay: float
+    """beta of iteration i: beta0 * beta_decay ** (i - 1)."""
+    bc_epochs: int
+    """Epochs of the clone on iteration 0's data."""
+    bc_epochs_per_iteration: int
+    """Epochs on the aggregate after each iteration (``retrain: warm``)."""
+    retrain: str
+    """After each iteration: "warm", continue the clone on the aggregate for
+    ``bc_epochs_per_iteration`` epochs; "scratch", clone a fresh policy on it for ``bc_epochs``
+    (Ross et al.'s DAgger; the observation statistics stay iteration 0's either way)."""
+    bc_batch_size: int
+    bc_learning_rate: float
+    policy_kwargs: str
+    takeover_drift_m: float
+    """The expert takes the step over (HG-DAgger's intervention, Kelly et al. 2019) while the torso
+    is farther than this from the plan's reference (m; 0: never), so that the labels come from
+    states near the plan, where the expert recovers (it keeps its grasp schedule whatever the
+    torso does). Measured (results/rl/dagger.md): closer evaluations than without it, still no
+    learner that reaches the goal on its own."""
+    takeover_grasp: bool
+    """The expert also takes the step over when the learner's grasp command on a held hand
+    disagrees with its own (a release it would not make, or a hold past its release)."""
+    eval_episodes: int
+    """Kicked evaluation episodes after the last iteration (on seeds kept apart from training)."""
+    eval_every_iteration: bool
+    """Also evaluate after iteration 0 and every iteration (the learning curve; costs episodes)."""
+    env_kwargs: dict = dataclasses.field(default_factory=dict)
+    expert: dict = dataclasses.field(default_factory=dict)
+    """:class:`baselines.expert.policy.ExpertParams` fields that the labelling expert changes
+    (on top of :func:`baselines.expert.rollout.expert_params` of the task)."""
+
+    def check(self) -> "DaggerConfig":
+        """ConfigError naming the first field whose value is not allowed; returns self."""
+        ints = {"demo_episodes": 1, "iterations": 0, "episodes_per_iteration": 1, "bc_epochs": 1,
+                "bc_epochs_per_iteration": 1, "bc_batch_size": 1, "eval_episodes": 0}
+        for k, lo in ints.items():
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+                raise ConfigError(f"dagger {k}: expected an integer >= {lo}, got {v!r}")
+        for k, (lo, hi, lo_open) in {"demo_action_noise": (0.0, None, False), "takeover_drift_m": (0.0, None, False), "beta0": (0.0, 1.0, False),
+                                     "beta_decay": (0.0, 1.0, False), "bc_learning_rate": (0.0, None, True)}.items():
+            v = getattr(self, k)
+            ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and np.isfinite(v)
+                  and (v > lo if lo_open else v >= lo) and (hi is None or v <= hi))
+            if not ok:
+                rng = f"{'>' if lo_open else '>='} {lo:g}" + (f" and <= {hi:g}" if hi is not None else "")
+                raise ConfigError(f"dagger {k}: expected a number {rng}, got {v!r}")
+        if self.retrain not in RETRAIN:
+            raise ConfigError(f"dagger retrain: expected one of {list(RETRAIN)}, got {self.retrain!r}")
+        for k in ("eval_every_iteration", "takeover_grasp"):
+            if not isinstance(getattr(self, k), bool):
+                raise ConfigError(f"dagger {k}: expected true or false, got {getattr(self, k)!r}")
+        for k in ("env_kwargs", "expert"):
+            if not isinstance(getattr(self, k), dict):
+                raise ConfigError(f"dagger {k}: expected a mapping, got {getattr(self, k)!r}")
+        from baselines.expert.policy import ExpertParams
+
+        names = {f.name for f in dataclasses.fields(ExpertParams)}
+        bad = sorted(set(self.expert) - names)
+        if bad:
+            raise ConfigError(f"dagger expert: unknown ExpertParams field(s) {bad}; allowed: {', '.join(sorted(names))}")
+        try:
+            ExpertParams(**self.expert).check()
+        except ValueError as e:
+            raise ConfigError(f"dagger expert: {e}") from None
+        policy_kwargs(self.policy_kwargs)  # parses, or ConfigError
+        return self
+
+    def beta(self, iteration: int) -> float:
+        """Probability of the expert's action in ``iteration`` (0: the expert alone)."""
+        return 1.0 if iteration == 0 else float(self.beta0 * self.beta_decay ** (iteration - 1))
+
+
+def resolve(env_id: str, overrides: dict | None = None, path: Path | None = None) -> DaggerConfig:
+    """The DAgger settings of ``env_id``: the file's entry, then ``overrides``, checked."""
+    path = Path(path or resources.files("train") / "hyperparams" / "dagger.yml")
+    table = yaml.safe_load(path.read_text()) or {}
+    if env_id not in table:
+        raise ConfigError(f"{path.name}: no entry for {env_id!r}; entries: {', '.join(table)}")
+    entry = {**(table[env_id] or {}), **(overrides or {})}
+    fields = dataclasses.fields(DaggerConfig)
+    names = {f.name for f in fields}
+    unknown = sorted(set(entry) - names)
+    if unknown:
+        raise ConfigError(f"dagger {env_id}: unknown setting(s) {unknown}; allowed: {', '.join(sorted(names))}")
+    missing = [f.name for f in fields if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+               and f.name not in entry]
+    if missing:
+        raise ConfigError(f"{path.name} {env_id}: missing setting(s) {missing}")
+    for f in dataclasses.fields(DaggerConfig):  # YAML's 1e-3 and 4.0 as the field's kind
+        v = entry.get(f.name)
+        if f.type == "int" and isinstance(v, float) and v.is_integer():
+            entry[f.name] = int(v)
+    return DaggerConfig(**entry).check()
+
+
+# ----------------------------------------------------------------------------- the expert per episode
+class EpisodeExpert:
+    """The expert of the task ``env`` was reset to: for a fixed crawl id its one plan, for the crawl
+    family the drawn task's (planned here, cached by task seed). ``start(info)`` returns the expert
+    for that episode (reset), or None when the planner could not solve the task."""
+
+    def __init__(self, env_id: str, env, overrides: dict | None = None):
+        from eva_gym.registration import CRAWL_IDS
+
+        self.env_id, self.env, self.overrides = env_id, env, dict(overrides or {})
+        self.family = env_id in CRAWL_IDS
+        self._fixed = None
+        self._plans: dict[int, object] = {}
+
+    def start(self, info: dict):
+        from baselines.expert.policy import PlanExpert
+        from baselines.expert.rollout import expert_params, plan_for
+
+        u = self.env.unwrapped
+        if not self.family:
+            if self._fixed is None:
+                from baselines.expert.rollout import solved_plan
+                from eva_gym.registration import ENV_SCENARIOS
+
+                self._fixed = PlanExpert(solved_plan(ENV_SCENARIOS[self.env_id]), self.env,
+                                         expert_params(u.scenario, hand_yaw=u.hand_yaw, **self.overrides))
+            self._fixed.reset()
+            return self._fixed
+        key = int(info["task_seed"])
+        if key not in self._plans:
+            res = plan_for(u.scenario, u.hand_yaw)
+            self._plans[key] = res.plan if res.success else None
+        plan = self._plans[key]
+        if plan is None:
+            return None
+        expert = PlanExpert(plan, self.env, expert_params(u.scenario, hand_yaw=u.hand_yaw, **self.overrides))
+        expert.reset()
+        return expert
+
+
+def collect_episode(env, experts: EpisodeExpert, seed: int, beta: float, learner=None, rng=None,
+                    takeover_drift_m: float = 0.0, takeover_grasp: bool = False) -> dict | None:
+    """One episode from ``reset(seed=seed)``: each step executes the expert's action with
+    probability ``beta``, else ``learner(obs)``, unless the expert takes over
+    (:attr:`DaggerConfig.takeover_drift_m`, :attr:`DaggerConfig.takeover_grasp`); returns the
+    visited observations, the expert's labels, how many steps the learner and the takeovers
+    acted, and the outcome (None if the task has no plan)."""
+    from eva_gym.episodes import EpisodeLog
+
+    obs, info = env.reset(seed=int(seed))
+    expert = experts.start(info)
+    if expert is None:
+        return None
+    log = EpisodeLog(info, int(seed))
+    rng = rng or np.random.default_rng(seed)
+    u = env.unwrapped
+    latched_at = u.observation_structure["latched"]
+    obs_l, lab_l, own, taken = [], [], 0, 0
+    while True:
+        label = np.asarray(expert(obs, info), dtype=np.float32)
+        obs_l.append(np.asarray(obs, np.float64))
+        lab_l.append(label)
+        if learner is None or rng.random() < beta:
+            a = label
+        else:
+            a = np.asarray(learner(obs), dtype=np.float32)
+            held = np.asarray(obs[latched_at]) > 0.5
+            g = list(GRASP_ENTRIES)
+            off = takeover_drift_m > 0 and np.linalg.norm(
+                u.data.xpos[u.torso_body_id] - expert.reference(expert.plan_time(), blend=False)[0]) > takeover_drift_m
+            if off or (takeover_grasp and np.any(held & ((a[g] > 0) != (label[g] > 0)))):
+                a, taken = label, taken + 1
+            else:
+                own += 1
+        obs, r, term, trunc, info = env.step(a)
+        log.add(r, info)
+        if term or trunc:
+            break
+    ep = log.finish(env)
+    return {"obs": np.asarray(obs_l), "labels": np.asarray(lab_l), "learner_steps": own, "takeover_steps": taken,
+            "steps": len(lab_l),
+            "success": bool(ep.success), "failure": ep.failure, "final_position_error_m": float(ep.final_position_error_m)}
+
+
+# ----------------------------------------------------------------------------- the loop
+def train_dagger(env_id: str, out: Path, seed: int = 0, overrides: dict | None = None, overwrite: bool = False,
+                 progress: bool = True) -> Path:
+    """Run DAgger (module docstring) into the run folder ``out``; returns it. Settings are checked
+    before anything is built; the folder is written whole or not at all (:func:`eva_gym.cli.atomic_dir`)."""
+    import gymnasium as gym
+
+    import eva_gym  # noqa: F401
+    from baselines.expert.demos import DEFAULT_IDS
+    from eva_gym.cli import atomic_dir
+
+    if env_id not in DEFAULT_IDS or env_id == "EvaReach-v0":
+        crawl = sorted(k for k in DEFAULT_IDS if k != "EvaReach-v0")
+        raise ConfigError(f"env: DAgger needs the planner's expert; expected one of {crawl}, got {env_id!r}")
+    cfg = resolve(env_id, overrides)
+    if env_id not in gym.registry:
+        raise ConfigError(f"env: unknown id {env_id!r}")
+    out = Path(out)
+    with atomic_dir(out, overwrite) as tmp:
+        _dagger_into(tmp, out.name, env_id, cfg, seed, progress)
+    return out
+
+
+def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int, show: bool) -> None:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    import gymnasium as gym
+
+    from baselines.expert.demos import make_env
+    from baselines.expert.perturb import START_KICK
+    from eva_gym.cli import progress
+    from train.from_demos import FrozenRunningMeanStd, Transitions, behaviour_clone
+    from train.policy_eval import EVAL_SEED_BASE, run_episodes, sb3_policy, summarize
+    from train.run import _versions, _write_curve
+
+    torch.set_num_threads(1)
+    env = make_env(env_id, action_noise=0.0, **cfg.env_kwargs)
+    noisy = make_env(env_id, action_noise=cfg.demo_action_noise, **cfg.env_kwargs) if cfg.demo_action_noise > 0 else env
+    experts = {id(env): EpisodeExpert(env_id, env, cfg.expert), id(noisy): EpisodeExpert(env_id, noisy, cfg.expert)}
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make(env_id, **cfg.env_kwargs)]), norm_obs=True, norm_reward=False)
+    def new_model(k: int):
+        return PPO("MlpPolicy", venv, seed=seed + k, policy_kwargs=policy_kwargs(cfg.policy_kwargs), device="cpu")
+
+    model = new_model(0)
+    learner = lambda o: sb3_policy(model, venv)(o)  # noqa: E731  (the current model, after a scratch retrain too)
+    rng = np.random.default_rng(seed)
+    eval_seeds = [EVAL_SEED_BASE + 700_000 + seed * 1000 + i for i in range(cfg.eval_episodes)]
+    total = cfg.demo_episodes + cfg.iterations * cfg.episodes_per_iteration
+    bar = progress(total=total, desc=f"dagger {env_id}", unit="episode", quiet=not show)
+    obs_all, lab_all, it_all, log, curve = [], [], [], [], []
+    steps = 0
+    next_seed = seed * 100_000
+    t_start = time.perf_counter()
+
+    def evaluate(it: int) -> None:
+        if not cfg.eval_episodes:
+            return
+        s = summarize(run_episodes(learner, env_id, eval_seeds, cfg.env_kwargs, start_kick=START_KICK))
+        curve.append({"timesteps": steps, "iteration": it, "success_rate": s["success_rate"],
+                      "return_mean": s["return_mean"], "final_position_error_m": s["final_position_error_m"],
+                      "wall_time_s": time.perf_counter() - t_start})
+        _write_curve(out, curve, name)
+
+    try:
+        for it in range(cfg.iterations + 1):
+            beta = cfg.beta(it)
+            n = cfg.demo_episodes if it == 0 else cfg.episodes_per_iteration
+            e = noisy if it == 0 else env
+            row = {"iteration": it, "beta": beta, "episodes": 0, "skipped": 0, "learner_steps": 0, "takeover_steps": 0,
+                   "labels": 0, "success": 0}
+            for _ in range(n):
+                rec = collect_episode(e, experts[id(e)], next_seed, beta, None if it == 0 else learner, rng,
+                                      cfg.takeover_drift_m, cfg.takeover_grasp)
+                next_seed += 1
+                bar.update()
+                if rec is None:
+                    row["skipped"] += 1
+                    continue
+                obs_all.append(rec["obs"])
+                lab_all.append(rec["labels"])
+                it_all.append(np.full(len(rec["obs"]), it, np.int16))
+                steps += rec["steps"]
+                row["episodes"] += 1
+                row["learner_steps"] += rec["learner_steps"]
+                row["takeover_steps"] += rec["takeover_steps"]
+                row["labels"] += rec["steps"]
+                row["success"] += int(rec["success"])
+                bar.set_postfix_str(f"it {it} beta {beta:.2f} reached {row['success']}/{row['episodes']}", refresh=False)
+            if not obs_all:
+                raise RuntimeError(f"dagger {env_id}: no episode had a plan in iteration 0 ({row['skipped']} skipped)")
+            obs = np.concatenate(obs_all)
+            demos = Transitions(obs=obs, actions=np.concatenate(lab_all), rewards=np.zeros(len(obs), np.float32),
+                                next_obs=obs, dones=np.zeros(len(obs), np.float32))
+            if it == 0:  # iteration 0's statistics, then frozen: later data must not move the clone's inputs
+                losses = behaviour_clone(model, demos, cfg.bc_epochs, cfg.bc_batch_size, cfg.bc_learning_rate,
+                                         vecnormalize=venv, seed=seed)
+                venv.obs_rms = FrozenRunningMeanStd.of(venv.obs_rms)
+            else:
+                if cfg.retrain == "scratch":
+                    model = new_model(it)
+                epochs = cfg.bc_epochs if cfg.retrain == "scratch" else cfg.bc_epochs_per_iteration
+                losses = behaviour_clone(model, demos, epochs, cfg.bc_batch_size, cfg.bc_learning_rate,
+                                         vecnormalize=venv, seed=seed + it, set_statistics=False)
+            row["bc_loss"] = float(losses[-1])
+            row["wall_time_s"] = time.perf_counter() - t_start
+            log.append(row)
+            (out / "dagger.json").write_text(json.dumps(log, indent=1))
+            if cfg.eval_every_iteration or it == cfg.iterations:
+                evaluate(it)
+    finally:
+        bar.close()
+        for e in {id(env): env, id(noisy): noisy}.values():
+            e.close()
+    wall = time.perf_counter() - t_start
+    np.savez_compressed(out / "labels.npz", observations=np.concatenate(obs_all), labels=np.concatenate(lab_all),
+                        iteration=np.concatenate(it_all))
+    venv.training = False
+    model.save(out / "model.zip")
+    venv.save(str(out / "vecnormalize.pkl"))
+    venv.close()
+    resolved = {"algo": "ppo", "method": "dagger", "env_id": env_id, "seed": seed, "timesteps": steps, "demos": None,
+                "hyperparams": {"policy": "MlpPolicy", "normalize": True, "policy_kwargs": cfg.policy_kwargs},
+                "dagger": dataclasses.asdict(cfg), "env_kwargs": dict(cfg.env_kwargs), "eval_seeds": eval_seeds,
+                "eval_start_kick": list(START_KICK), "wall_time_s": wall, "versions": _versions()}
+    (out / "config.yml").write_text(yaml.safe_dump(resolved, sort_keys=False))
+
+
+# ----------------------------------------------------------------------------- command line
+def parse_args(argv=None):
+    p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    p.add_argument("--env", required=True, help="EvaHandrail-v0, EvaMultiHandrail-v0, EvaCrawl-v0, EvaCrawl-v1")
+    p.add_argument("--seed", type=cli.integer(0), default=0)
+    p.add_argument("--out", default=None, help="run folder (default: runs/dagger_{env}_s{seed})")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
+    p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="override train/hyperparams/dagger.yml (e.g. iterations=6 beta0=0.3)")
+    p.add_argument("--no-progress", "--quiet", action="store_true", help="no progress bar")
+    return p.parse_args(argv)
+
+
+@cli.command(PROG, user_errors=(ConfigError,))
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    overrides = dict(parse_override(h) for h in a.hyperparams)
+    resolve(a.env, overrides)  # refuse a bad setting before anything is built
+    out = Path(a.out or f"runs/dagger_{a.env}_s{a.seed}")
+    cli.refuse_existing(out, a.overwrite)
+    train_dagger(a.env, out, a.seed, overrides, a.overwrite, progress=not a.no_progress)
+    rows = json.loads((out / "dagger.json").read_text())
+    ev = out / "evaluations.json"
+    last = json.loads(ev.read_text())[-1] if ev.exists() else None
+    print(f"run saved to {out}/: {len(rows) - 1} DAgger iterations, {sum(r['labels'] for r in rows)} labels"
+          + (f"; kicked evaluation: success {last['success_rate']:.2f}, final error {last['final_position_error_m']:.3f} m"
+             if last else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
