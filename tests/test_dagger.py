@@ -124,3 +124,21 @@ def test_a_settings_file_missing_a_key_is_refused(tmp_path):
     f.write_text("EvaHandrail-v0: {demo_episodes: 2}\n")
     with pytest.raises(ConfigError, match=r"dagger.yml EvaHandrail-v0: missing setting\(s\) \['demo_action_noise'"):
         resolve("EvaHandrail-v0", path=f)
+
+
+def test_iteration_zero_can_read_a_dataset(tmp_path, monkeypatch):
+    """``demos``: iteration 0 clones a Minari dataset instead of collecting; a missing one is refused
+    before anything is built."""
+    from baselines.expert.demos import collect
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "ds"))
+    with pytest.raises(ConfigError, match="no such local Minari dataset"):
+        train_dagger("EvaHandrail-v0", tmp_path / "none", overrides={"demos": "eva/nope-v0"}, progress=False)
+    assert not (tmp_path / "none").exists()
+    ds, _ = collect("EvaHandrail-v0", 1, "eva/tiny-v0", seed=5, quiet=True)
+    out = train_dagger("EvaHandrail-v0", tmp_path / "run", progress=False,
+                       overrides={"demos": "eva/tiny-v0", "iterations": 0, "bc_epochs": 2, "eval_episodes": 0,
+                                  "bc_lr_schedule": "cosine"})
+    rows = json.loads((out / "dagger.json").read_text())
+    assert rows[0]["dataset"] == "eva/tiny-v0" and rows[0]["labels"] == ds.total_steps and rows[0]["episodes"] == 0
+    assert len(np.load(out / "labels.npz")["labels"]) == ds.total_steps

@@ -428,3 +428,29 @@ def test_evaluate_cli_runs_a_shipped_policy_by_name(tmp_path):
     assert evaluate_main([names()[0], "--episodes", "1", "--out", str(tmp_path)]) == 0
     s = json.loads((tmp_path / "evaluation.json").read_text())
     assert s["episodes"] == 1 and s["success_rate"] == 1.0
+
+
+def test_behaviour_cloning_learning_rate_schedule():
+    """bc_lr_schedule: the cosine clone fits; a schedule that does not exist is refused by name,
+    in behaviour_clone and in the hyperparameters."""
+    import torch as th
+    from stable_baselines3 import PPO
+
+    from train.from_demos import Transitions, behaviour_clone
+
+    env = gym.make("EvaReach-v0")
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(512, env.observation_space.shape[0]))
+    act = np.tanh(obs[:, : env.action_space.shape[0]] * 0.5).astype(np.float32)
+    demos = Transitions(obs, act, np.zeros(512), obs, np.zeros(512))
+    model = PPO("MlpPolicy", env, seed=0, device="cpu")
+    with pytest.raises(ConfigError, match="bc_lr_schedule: expected one of"):
+        behaviour_clone(model, demos, epochs=1, lr_schedule="step")
+    losses = behaviour_clone(model, demos, epochs=30, batch_size=64, lr_schedule="cosine")
+    assert losses[-1] < losses[0] - 1.0
+    # annealed: the last epochs change the loss far less than the first ones
+    assert abs(losses[-1] - losses[-2]) < 0.1 * abs(losses[1] - losses[0])
+    assert resolve("ppo", "EvaHandrail-v0", {"bc_lr_schedule": "cosine"}, demos=True)["bc_lr_schedule"] == "cosine"
+    with pytest.raises(ConfigError, match="bc_lr_schedule: expected constant or cosine"):
+        resolve("ppo", "EvaHandrail-v0", {"bc_lr_schedule": "linear"}, demos=True)
+    env.close()

@@ -18,7 +18,7 @@ ALGORITHMS = ("sac", "ppo")
 # Keys this project's trainer understands beside the algorithm's own constructor arguments.
 RUNNER_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
                "vec_env", "bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_freeze_obs_normalization",
-               "bc_critic_warmup_steps", "bc_interleave_batches", "bc_interleave_weight", "bc_episodes"}
+               "bc_critic_warmup_steps", "bc_interleave_batches", "bc_interleave_weight", "bc_episodes", "bc_lr_schedule"}
 ALGO_KEYS = {
     "ppo": {"learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range",
             "clip_range_vf", "normalize_advantage", "ent_coef", "vf_coef", "max_grad_norm", "use_sde",
@@ -35,6 +35,8 @@ class ConfigError(ValueError):
 
 BC_EPISODES = ("all", "successful")
 """``bc_episodes``: clone every recorded episode, or only those that end in the env's success."""
+BC_LR_SCHEDULES = ("constant", "cosine")
+"""``bc_lr_schedule``: behaviour cloning's learning rate, constant or cosine-annealed to 0."""
 
 
 def _is_int(v) -> bool:
@@ -77,6 +79,7 @@ VALUE_KINDS: dict[str, tuple[str, Any]] = {
     "policy": ("a policy name such as MlpPolicy", lambda v: isinstance(v, str) and bool(v.strip())),
     "vec_env": ("dummy or subproc", lambda v: v in ("dummy", "subproc")),
     "bc_episodes": (" or ".join(BC_EPISODES), lambda v: v in BC_EPISODES),
+    "bc_lr_schedule": (" or ".join(BC_LR_SCHEDULES), lambda v: v in BC_LR_SCHEDULES),
     "env_kwargs": ("a mapping, or null", lambda v: v is None or isinstance(v, dict)),
     "policy_kwargs": ("a mapping or a \"dict(...)\" string, or null", lambda v: v is None or isinstance(v, (dict, str))),
     "action_noise": ("null (action noise objects are not configurable here)", lambda v: v is None),

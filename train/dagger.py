@@ -3,7 +3,8 @@
     python -m train.dagger --env EvaHandrail-v0 [--out DIR] [--seed S] [--hyperparams key=value ...]
 
 Iteration 0 rolls the expert out itself (with ``demo_action_noise``: DART) on ``demo_episodes``
-kicked starts and behaviour-clones a PPO policy on what it did. Every later iteration rolls out a
+kicked starts, or reads a Minari dataset (``demos``), and behaviour-clones a PPO policy on it
+(``iterations=0``: behaviour cloning alone). Every later iteration rolls out a
 mixture: at each step the expert's action is executed with probability ``beta`` (``beta0`` in
 iteration 1, times ``beta_decay`` per iteration), the learner's deterministic action otherwise. In
 every step of every episode the expert is asked what it would do in the state the robot is in, and
@@ -72,6 +73,8 @@ class DaggerConfig:
     (Ross et al.'s DAgger; the observation statistics stay iteration 0's either way)."""
     bc_batch_size: int
     bc_learning_rate: float
+    bc_lr_schedule: str
+    """"constant" or "cosine" (annealed to 0 over each clone's epochs)."""
     policy_kwargs: str
     takeover_drift_m: float
     """The expert takes the step over (HG-DAgger's intervention, Kelly et al. 2019) while the torso
@@ -87,6 +90,9 @@ class DaggerConfig:
     eval_every_iteration: bool
     """Also evaluate after iteration 0 and every iteration (the learning curve; costs episodes)."""
     env_kwargs: dict = dataclasses.field(default_factory=dict)
+    demos: str | None = None
+    """A local Minari dataset of this env id (``python -m baselines.expert.demos``) as iteration 0's
+    data, instead of collecting ``demo_episodes`` here (then not read)."""
     expert: dict = dataclasses.field(default_factory=dict)
     """:class:`baselines.expert.policy.ExpertParams` fields that the labelling expert changes
     (on top of :func:`baselines.expert.rollout.expert_params` of the task)."""
@@ -107,6 +113,12 @@ class DaggerConfig:
             if not ok:
                 rng = f"{'>' if lo_open else '>='} {lo:g}" + (f" and <= {hi:g}" if hi is not None else "")
                 raise ConfigError(f"dagger {k}: expected a number {rng}, got {v!r}")
+        from train.config import BC_LR_SCHEDULES
+
+        if self.bc_lr_schedule not in BC_LR_SCHEDULES:
+            raise ConfigError(f"dagger bc_lr_schedule: expected one of {list(BC_LR_SCHEDULES)}, got {self.bc_lr_schedule!r}")
+        if self.demos is not None and (not isinstance(self.demos, str) or not self.demos.strip()):
+            raise ConfigError(f"dagger demos: expected a Minari dataset id or null, got {self.demos!r}")
         if self.retrain not in RETRAIN:
             raise ConfigError(f"dagger retrain: expected one of {list(RETRAIN)}, got {self.retrain!r}")
         for k in ("eval_every_iteration", "takeover_grasp"):
@@ -257,6 +269,13 @@ def train_dagger(env_id: str, out: Path, seed: int = 0, overrides: dict | None =
     cfg = resolve(env_id, overrides)
     if env_id not in gym.registry:
         raise ConfigError(f"env: unknown id {env_id!r}")
+    if cfg.demos:
+        from train.from_demos import load_transitions
+
+        n_obs = load_transitions(cfg.demos).obs.shape[1]  # a missing dataset is refused here, before anything is built
+        want = gym.make(env_id, **cfg.env_kwargs).observation_space.shape[0]
+        if n_obs != want:
+            raise ConfigError(f"dagger demos {cfg.demos!r}: observations of size {n_obs}, {env_id} has {want}")
     out = Path(out)
     with atomic_dir(out, overwrite) as tmp:
         _dagger_into(tmp, out.name, env_id, cfg, seed, progress)
@@ -289,7 +308,7 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
     learner = lambda o: sb3_policy(model, venv)(o)  # noqa: E731  (the current model, after a scratch retrain too)
     rng = np.random.default_rng(seed)
     eval_seeds = [EVAL_SEED_BASE + 700_000 + seed * 1000 + i for i in range(cfg.eval_episodes)]
-    total = cfg.demo_episodes + cfg.iterations * cfg.episodes_per_iteration
+    total = (0 if cfg.demos else cfg.demo_episodes) + cfg.iterations * cfg.episodes_per_iteration
     bar = progress(total=total, desc=f"dagger {env_id}", unit="episode", quiet=not show)
     obs_all, lab_all, it_all, log, curve = [], [], [], [], []
     steps = 0
@@ -312,6 +331,16 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
             e = noisy if it == 0 else env
             row = {"iteration": it, "beta": beta, "episodes": 0, "skipped": 0, "learner_steps": 0, "takeover_steps": 0,
                    "labels": 0, "success": 0}
+            if it == 0 and cfg.demos:
+                from train.from_demos import load_transitions
+
+                tr = load_transitions(cfg.demos)
+                obs_all.append(np.asarray(tr.obs, np.float64))
+                lab_all.append(np.asarray(tr.actions, np.float32))
+                it_all.append(np.zeros(len(tr), np.int16))
+                steps += len(tr)
+                row.update(dataset=cfg.demos, labels=len(tr))
+                n = 0
             for _ in range(n):
                 rec = collect_episode(e, experts[id(e)], next_seed, beta, None if it == 0 else learner, rng,
                                       cfg.takeover_drift_m, cfg.takeover_grasp)
@@ -337,14 +366,15 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
                                 next_obs=obs, dones=np.zeros(len(obs), np.float32))
             if it == 0:  # iteration 0's statistics, then frozen: later data must not move the clone's inputs
                 losses = behaviour_clone(model, demos, cfg.bc_epochs, cfg.bc_batch_size, cfg.bc_learning_rate,
-                                         vecnormalize=venv, seed=seed)
+                                         vecnormalize=venv, seed=seed, lr_schedule=cfg.bc_lr_schedule)
                 venv.obs_rms = FrozenRunningMeanStd.of(venv.obs_rms)
             else:
                 if cfg.retrain == "scratch":
                     model = new_model(it)
                 epochs = cfg.bc_epochs if cfg.retrain == "scratch" else cfg.bc_epochs_per_iteration
                 losses = behaviour_clone(model, demos, epochs, cfg.bc_batch_size, cfg.bc_learning_rate,
-                                         vecnormalize=venv, seed=seed + it, set_statistics=False)
+                                         vecnormalize=venv, seed=seed + it, set_statistics=False,
+                                         lr_schedule=cfg.bc_lr_schedule)
             row["bc_loss"] = float(losses[-1])
             row["wall_time_s"] = time.perf_counter() - t_start
             log.append(row)
@@ -362,7 +392,7 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
     model.save(out / "model.zip")
     venv.save(str(out / "vecnormalize.pkl"))
     venv.close()
-    resolved = {"algo": "ppo", "method": "dagger", "env_id": env_id, "seed": seed, "timesteps": steps, "demos": None,
+    resolved = {"algo": "ppo", "method": "dagger", "env_id": env_id, "seed": seed, "timesteps": steps, "demos": cfg.demos,
                 "hyperparams": {"policy": "MlpPolicy", "normalize": True, "policy_kwargs": cfg.policy_kwargs},
                 "dagger": dataclasses.asdict(cfg), "env_kwargs": dict(cfg.env_kwargs), "eval_seeds": eval_seeds,
                 "eval_start_kick": list(START_KICK), "wall_time_s": wall, "versions": _versions()}

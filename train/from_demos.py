@@ -10,7 +10,7 @@ import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 
-from train.config import BC_EPISODES, ConfigError  # noqa: F401  (BC_EPISODES: re-exported)
+from train.config import BC_EPISODES, BC_LR_SCHEDULES, ConfigError  # noqa: F401  (BC_EPISODES: re-exported)
 
 
 @dataclass
@@ -110,7 +110,8 @@ class DemoReplayBuffer(ReplayBuffer):
 
 
 def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int = 256, lr: float = 1e-3,
-                    vecnormalize=None, seed: int = 0, set_statistics: bool = True) -> list[float]:
+                    vecnormalize=None, seed: int = 0, set_statistics: bool = True,
+                    lr_schedule: str = "constant") -> list[float]:
     """Pretrain an SB3 PPO or SAC policy on (obs, action) pairs; returns the loss per epoch.
 
     PPO: maximize the Gaussian policy's log-likelihood of the expert actions. SAC: regress the
@@ -118,7 +119,10 @@ def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int
     set the running statistics first, so the policy is cloned on what it will see
     (``set_statistics=False``: normalize with the statistics as they are, e.g. DAgger's later
     iterations, whose warm-started clone must see the inputs it was trained on).
+    ``lr_schedule``: "constant", or "cosine" (the learning rate annealed to 0 over the epochs).
     """
+    if lr_schedule not in BC_LR_SCHEDULES:
+        raise ConfigError(f"bc_lr_schedule: expected one of {list(BC_LR_SCHEDULES)}, got {lr_schedule!r}")
     obs = demos.obs
     if vecnormalize is not None and set_statistics:
         vecnormalize.obs_rms.mean = obs.mean(axis=0)
@@ -133,6 +137,8 @@ def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int
     is_sac = hasattr(policy, "actor") and hasattr(model, "critic")
     params = policy.actor.parameters() if is_sac else policy.parameters()
     opt = th.optim.Adam(params, lr=lr)
+    n_batches = (len(obs_t) + batch_size - 1) // batch_size
+    sched = th.optim.lr_scheduler.CosineAnnealingLR(opt, epochs * n_batches) if lr_schedule == "cosine" else None
     gen = th.Generator().manual_seed(seed)
     losses = []
     policy.set_training_mode(True)
@@ -149,6 +155,8 @@ def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int
             opt.zero_grad()
             loss.backward()
             opt.step()
+            if sched is not None:
+                sched.step()
             total += loss.item() * len(idx)
         losses.append(total / len(perm))
     policy.set_training_mode(False)

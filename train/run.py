@@ -147,7 +147,8 @@ def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timest
 
             bc_losses = behaviour_clone(model, demos, epochs=int(cfg.get("bc_epochs", 20)),
                                         batch_size=int(cfg.get("bc_batch_size", 256)),
-                                        lr=float(cfg.get("bc_learning_rate", 1e-3)), vecnormalize=vecnorm, seed=spec.seed)
+                                        lr=float(cfg.get("bc_learning_rate", 1e-3)), vecnormalize=vecnorm, seed=spec.seed,
+                                        lr_schedule=str(cfg.get("bc_lr_schedule", "constant")))
             (out / "bc_losses.json").write_text(json.dumps(bc_losses))
             if vecnorm is not None and cfg.get("bc_freeze_obs_normalization", False):
                 from train.from_demos import FrozenRunningMeanStd

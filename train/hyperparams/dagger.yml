@@ -21,6 +21,7 @@ EvaHandrail-v0: &crawl
   takeover_grasp: true
   bc_batch_size: 256
   bc_learning_rate: !!float 1e-3
+  bc_lr_schedule: constant
   policy_kwargs: "dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-0.5)"
   eval_episodes: 8
   eval_every_iteration: false
