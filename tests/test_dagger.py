@@ -140,5 +140,11 @@ def test_iteration_zero_can_read_a_dataset(tmp_path, monkeypatch):
                        overrides={"demos": "eva/tiny-v0", "iterations": 0, "bc_epochs": 2, "eval_episodes": 0,
                                   "bc_lr_schedule": "cosine"})
     rows = json.loads((out / "dagger.json").read_text())
-    assert rows[0]["dataset"] == "eva/tiny-v0" and rows[0]["labels"] == ds.total_steps and rows[0]["episodes"] == 0
-    assert len(np.load(out / "labels.npz")["labels"]) == ds.total_steps
+    assert rows[0]["datasets"] == ["eva/tiny-v0"] and rows[0]["labels"] == ds.total_steps and rows[0]["episodes"] == 0
+    assert len(np.load(out / "labels.npz")["labels"]) == 0  # the dataset's rows stay in the dataset
+    two = train_dagger("EvaHandrail-v0", tmp_path / "run2", progress=False,
+                       overrides={"demos": ["eva/tiny-v0", "eva/tiny-v0"], "iterations": 0, "bc_epochs": 1,
+                                  "eval_episodes": 0})
+    assert json.loads((two / "dagger.json").read_text())[0]["labels"] == 2 * ds.total_steps
+    with pytest.raises(ConfigError, match="demos: expected a Minari dataset id, a list of them, or null"):
+        resolve("EvaHandrail-v0", {"demos": []})

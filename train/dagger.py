@@ -17,7 +17,8 @@ train.evaluate RUN``, :mod:`train.policies` and ``python -m train --init-from`` 
 ``model.zip``, ``vecnormalize.pkl`` (observation statistics of iteration 0's data, then frozen),
 ``config.yml`` (the resolved settings under ``dagger``), ``dagger.json`` (per iteration: episodes,
 labels, learner and takeover steps, how often the episodes reached the goal, BC loss),
-``labels.npz`` (the aggregate: ``observations``, the expert's ``labels``, ``iteration``) and the evaluation files of
+``labels.npz`` (what was labelled here: ``observations`` as float32, the expert's ``labels``,
+``iteration``; rows read from ``demos`` datasets stay there) and the evaluation files of
 :func:`train.run.train` (``evaluations.json``, ``eval_curve.png``; x axis: env steps collected).
 
 Settings live in ``train/hyperparams/dagger.yml`` (per env id); :class:`DaggerConfig` checks them.
@@ -90,9 +91,12 @@ class DaggerConfig:
     eval_every_iteration: bool
     """Also evaluate after iteration 0 and every iteration (the learning curve; costs episodes)."""
     env_kwargs: dict = dataclasses.field(default_factory=dict)
-    demos: str | None = None
-    """A local Minari dataset of this env id (``python -m baselines.expert.demos``) as iteration 0's
-    data, instead of collecting ``demo_episodes`` here (then not read)."""
+    demos: str | list | None = None
+    """Local Minari datasets of this env id (``python -m baselines.expert.demos``; one id or a list)
+    as iteration 0's data, instead of collecting ``demo_episodes`` here (then not read)."""
+
+    def demo_ids(self) -> list[str]:
+        return [] if self.demos is None else [self.demos] if isinstance(self.demos, str) else list(self.demos)
     expert: dict = dataclasses.field(default_factory=dict)
     """:class:`baselines.expert.policy.ExpertParams` fields that the labelling expert changes
     (on top of :func:`baselines.expert.rollout.expert_params` of the task)."""
@@ -117,8 +121,9 @@ class DaggerConfig:
 
         if self.bc_lr_schedule not in BC_LR_SCHEDULES:
             raise ConfigError(f"dagger bc_lr_schedule: expected one of {list(BC_LR_SCHEDULES)}, got {self.bc_lr_schedule!r}")
-        if self.demos is not None and (not isinstance(self.demos, str) or not self.demos.strip()):
-            raise ConfigError(f"dagger demos: expected a Minari dataset id or null, got {self.demos!r}")
+        ids = self.demos if isinstance(self.demos, list) else [self.demos]
+        if self.demos is not None and (not ids or not all(isinstance(d, str) and d.strip() for d in ids)):
+            raise ConfigError(f"dagger demos: expected a Minari dataset id, a list of them, or null, got {self.demos!r}")
         if self.retrain not in RETRAIN:
             raise ConfigError(f"dagger retrain: expected one of {list(RETRAIN)}, got {self.retrain!r}")
         for k in ("eval_every_iteration", "takeover_grasp"):
@@ -269,13 +274,15 @@ def train_dagger(env_id: str, out: Path, seed: int = 0, overrides: dict | None =
     cfg = resolve(env_id, overrides)
     if env_id not in gym.registry:
         raise ConfigError(f"env: unknown id {env_id!r}")
-    if cfg.demos:
-        from train.from_demos import load_transitions
+    from train.from_demos import load_transitions
 
-        n_obs = load_transitions(cfg.demos).obs.shape[1]  # a missing dataset is refused here, before anything is built
-        want = gym.make(env_id, **cfg.env_kwargs).observation_space.shape[0]
+    probe = gym.make(env_id, **cfg.env_kwargs)
+    want = probe.observation_space.shape[0]
+    probe.close()
+    for ds in cfg.demo_ids():
+        n_obs = load_transitions(ds).obs.shape[1]  # a missing dataset is refused here, before anything is built
         if n_obs != want:
-            raise ConfigError(f"dagger demos {cfg.demos!r}: observations of size {n_obs}, {env_id} has {want}")
+            raise ConfigError(f"dagger demos {ds!r}: observations of size {n_obs}, {env_id} has {want}")
     out = Path(out)
     with atomic_dir(out, overwrite) as tmp:
         _dagger_into(tmp, out.name, env_id, cfg, seed, progress)
@@ -334,12 +341,14 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
             if it == 0 and cfg.demos:
                 from train.from_demos import load_transitions
 
-                tr = load_transitions(cfg.demos)
-                obs_all.append(np.asarray(tr.obs, np.float64))
-                lab_all.append(np.asarray(tr.actions, np.float32))
-                it_all.append(np.zeros(len(tr), np.int16))
-                steps += len(tr)
-                row.update(dataset=cfg.demos, labels=len(tr))
+                for ds in cfg.demo_ids():
+                    tr = load_transitions(ds)
+                    obs_all.append(np.asarray(tr.obs, np.float64))
+                    lab_all.append(np.asarray(tr.actions, np.float32))
+                    it_all.append(np.zeros(len(tr), np.int16))
+                    steps += len(tr)
+                    row["labels"] += len(tr)
+                row["datasets"] = cfg.demo_ids()
                 n = 0
             for _ in range(n):
                 rec = collect_episode(e, experts[id(e)], next_seed, beta, None if it == 0 else learner, rng,
@@ -386,8 +395,9 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
         for e in {id(env): env, id(noisy): noisy}.values():
             e.close()
     wall = time.perf_counter() - t_start
-    np.savez_compressed(out / "labels.npz", observations=np.concatenate(obs_all), labels=np.concatenate(lab_all),
-                        iteration=np.concatenate(it_all))
+    here = np.concatenate(it_all) >= (1 if cfg.demos else 0)  # a dataset's rows stay in the dataset
+    np.savez_compressed(out / "labels.npz", observations=np.concatenate(obs_all)[here].astype(np.float32),
+                        labels=np.concatenate(lab_all)[here], iteration=np.concatenate(it_all)[here])
     venv.training = False
     model.save(out / "model.zip")
     venv.save(str(out / "vecnormalize.pkl"))
