@@ -246,6 +246,7 @@ def test_demos_cli_refuses_bad_input_and_never_replaces_a_dataset(tmp_path, caps
     for argv, says in ((["--episodes", "-1"], "--episodes"), (["--episodes", "0"], "--episodes"),
                        (["--episodes", "many"], "--episodes"), (["--out", ""], "--out ''"),
                        (["--out", "bad name"], "--out 'bad name'"), (["--out", "eva/keep-v0"], "--overwrite"),
+                       (["--out", "eva/crawl-dart-v1-s200"], "--out 'eva/crawl-dart-v1-s200': expected a Minari dataset id"),
                        (["--root", str(tmp_path / "afile")], "--root"), (["--root", ""], "--root"),
                        (["--action-noise", "-0.1"], "--action-noise"), (["--action-noise", "nan"], "--action-noise"),
                        (["--env", "CartPole-v1"], "--env"), (["--seed", "-1"], "--seed"),

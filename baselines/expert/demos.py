@@ -121,7 +121,7 @@ def check_dataset_id(dataset_id: str, flag: str = "--out") -> str:
         if not dataset_id.strip():
             raise ValueError
         parse_dataset_id(dataset_id)
-    except ValueError:
+    except (ValueError, TypeError):  # minari raises TypeError for a name without -vN
         raise UsageError(f"{flag} {dataset_id!r}: expected a Minari dataset id NAMESPACE/NAME-vVERSION (letters, digits, "
                          "'-' and '_'), e.g. eva/handrail-expert-v0") from None
     return dataset_id
