@@ -96,7 +96,7 @@ def env_figures(quick: bool) -> dict:
 
 
 def _task_figures(k: int, scenario, planner_params, expert_overrides, yaw_hold: bool, hand_yaw: bool,
-                  free_hand_tilt: str | None = None) -> dict:
+                  free_hand_tilt: str | None = None, paper: str | None = None) -> dict:
     """One test task of :func:`family_figures`: planned, then executed (seed 1000 + k); plain data
     (a worker process returns it)."""
     from baselines.expert.perturb import StartKick
@@ -116,8 +116,9 @@ def _task_figures(k: int, scenario, planner_params, expert_overrides, yaw_hold: 
     if res.success or planner_params is None:  # the default planner's failure: rollout reports it
         m = rollout("EvaHandrail-v0", seed=1000 + k, scenario=scenario, wrappers=(StartKick,),
                     plan=res.plan if res.success else None,
-                    params=expert_params(scenario, hand_yaw=hand_yaw, **(expert_overrides or {})),
-                    env_kwargs=env_kwargs, paper_controllers=False).metrics
+                    params=expert_params(scenario, paper_controllers=paper is not None, hand_yaw=hand_yaw,
+                                         **(expert_overrides or {})),
+                    env_kwargs=env_kwargs, paper_controllers=paper or False).metrics
     else:
         m = {"reached": False, "failure_class": "plan_failed", "final_error_m": float("nan")}
     return {"k": k, "plan_ok": bool(res.success), "plan_s": plan_s, "reached": bool(m["reached"]),
@@ -127,7 +128,7 @@ def _task_figures(k: int, scenario, planner_params, expert_overrides, yaw_hold: 
 
 def family_figures(per_level: int, planner_params=None, progress=None, expert_overrides=None,
                    yaw_hold: bool = False, hand_yaw: bool = True, workers: int = 1,
-                   free_hand_tilt: str | None = None) -> dict:
+                   free_hand_tilt: str | None = None, paper: str | None = None) -> dict:
     """The planner's and the expert's figures on the first ``per_level`` test tasks of each level
     (the whole suite from 67 on);
     ``planner_params``: a PlannerParameters other than the default (e.g. an optional cost family
@@ -140,6 +141,10 @@ def family_figures(per_level: int, planner_params=None, progress=None, expert_ov
     expert on the 8-entry action (the yaw about a single grip free). ``free_hand_tilt``: the
     hand-yaw env's tracker, ``JointServoTracker(free_hand_tilt=...)`` (None: the env's default,
     "surface"; "torso": the tilt handed on from stance to stance, as before 2026-12-21's change).
+    ``paper``: the paper's law on the free hands as the env's tracker ("eq37", "eq41", "eq42":
+    :func:`baselines.expert.rollout.paper_tracker`, the expert's settings with
+    :data:`~baselines.expert.rollout.PAPER_TRACKER_EXPERT`), as ``rollout``'s default for the
+    hand-yaw expert; None: the env's servo.
     ``workers`` > 1: that many
     processes, a task each at a time (each builds its own solvers: the planner's median time per
     task is then not the one-process figure). ``progress(k, n, line)`` after each task.
@@ -152,10 +157,17 @@ def family_figures(per_level: int, planner_params=None, progress=None, expert_ov
         raise ValueError("family_figures: yaw_hold is the 8-entry action's tracker variant; pass hand_yaw=False with it")
     if free_hand_tilt is not None and (yaw_hold or not hand_yaw):
         raise ValueError("family_figures: free_hand_tilt is the hand-yaw env's tracker variant; pass hand_yaw=True with it")
+    if paper is not None:
+        from baselines.control.controllers import LAWS
+
+        if paper not in LAWS:
+            raise ValueError(f"family_figures: paper: expected one of {', '.join(LAWS)} or None, got {paper!r}")
+        if yaw_hold or free_hand_tilt is not None:
+            raise ValueError("family_figures: paper replaces the servo tracker; yaw_hold and free_hand_tilt are its variants")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"family_figures: workers: expected an integer >= 1, got {workers!r}")
     tasks = load_suite("test", 3 * per_level)
-    args = [(k, task.scenario, planner_params, expert_overrides, yaw_hold, hand_yaw, free_hand_tilt)
+    args = [(k, task.scenario, planner_params, expert_overrides, yaw_hold, hand_yaw, free_hand_tilt, paper)
             for k, task in enumerate(tasks)]
     rows = []
 
@@ -270,7 +282,18 @@ def _run(argv=None) -> int:
     p.add_argument("--free-hand-tilt", choices=FREE_HAND_TILTS, default=None,
                    help="the hand-yaw env's tracker: JointServoTracker(free_hand_tilt=...) (default: the env's, "
                         "'surface'; 'torso': as before 2026-12-21)")
+    p.add_argument("--paper", action="store_true",
+                   help="the paper's controllers as the env's tracker (rollout's default for the hand-yaw expert; "
+                        "baselines.expert.rollout.paper_tracker) instead of the env's servo")
+    from baselines.control.controllers import LAWS
+
+    p.add_argument("--law", choices=LAWS, default=None, help="with --paper: the law on the free hands "
+                   "(default eq37)")
     args = p.parse_args(argv)
+    if args.law and not args.paper:
+        p.error("--law: the paper's law on the free hands; add --paper")
+    if args.paper and (args.yaw_hold or args.free_hand_tilt is not None):
+        p.error("--paper: replaces the env's servo tracker; --yaw-hold and --free-hand-tilt are its variants")
     if args.free_hand_tilt is not None and args.servo:
         p.error("--free-hand-tilt: a variant of the hand-yaw env's tracker; leave out --servo")
     if args.yaw_hold and not args.servo:
@@ -294,13 +317,15 @@ def _run(argv=None) -> int:
         b.set_postfix_str(line, refresh=False)
 
     out = family_figures(args.per_level, prm, step, expert_over, args.yaw_hold, hand_yaw=not args.servo,
-                         workers=args.workers, free_hand_tilt=args.free_hand_tilt)
+                         workers=args.workers, free_hand_tilt=args.free_hand_tilt,
+                         paper=(args.law or "eq37") if args.paper else None)
     b.close()
     out["planner_overrides"] = {k: list(v) if isinstance(v, tuple) else v for k, v in over.items()}
     out["expert_overrides"] = expert_over
     out["yaw_hold"] = args.yaw_hold
     out["hand_yaw"] = not args.servo
     out["free_hand_tilt"] = args.free_hand_tilt or ("surface" if not args.servo else "torso")
+    out["tracker"] = f"paper {args.law or 'eq37'}" if args.paper else "servo"
     print(json.dumps(out, indent=1))
     return 0
 

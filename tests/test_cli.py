@@ -448,7 +448,10 @@ def test_family_benchmark_cli_refuses_bad_input(capsys):
                        (["--yaw-hold"], "--yaw-hold: a variant of the 8-entry action's expert; add --servo"),
                        (["--workers", "0"], "--workers: expected an integer >= 1"),
                        (["--free-hand-tilt", "world"], "--free-hand-tilt"),
-                       (["--servo", "--free-hand-tilt", "torso"], "--free-hand-tilt: a variant of the hand-yaw env's tracker")):
+                       (["--servo", "--free-hand-tilt", "torso"], "--free-hand-tilt: a variant of the hand-yaw env's tracker"),
+                       (["--law", "eq41"], "--law: the paper's law on the free hands; add --paper"),
+                       (["--paper", "--law", "eq99"], "--law: invalid choice: 'eq99'"),
+                       (["--paper", "--free-hand-tilt", "torso"], "--paper: replaces the env's servo tracker")):
         refused(capsys, fam.main, fam.PROG, argv, says)
 
 
@@ -468,8 +471,8 @@ def test_family_figures_count_per_level_and_failure_class(monkeypatch):
     # test suite is level k % 3; tasks 1 and 5 (level 1, 2) fail, 5 because its plan failed
     import benchmarks.family as fam
 
-    def fake(k, scenario, planner_params, expert_overrides, yaw_hold, hand_yaw, free_hand_tilt):
-        assert hand_yaw and not yaw_hold and free_hand_tilt is None
+    def fake(k, scenario, planner_params, expert_overrides, yaw_hold, hand_yaw, free_hand_tilt, paper):
+        assert hand_yaw and not yaw_hold and free_hand_tilt is None and paper is None
         bad = {1: "drift", 5: "plan_failed"}
         return {"k": k, "plan_ok": k != 5, "plan_s": float(k), "reached": k not in bad,
                 "failure_class": bad.get(k), "final_error_m": 0.01 * k}
@@ -486,3 +489,7 @@ def test_family_figures_count_per_level_and_failure_class(monkeypatch):
         fam.family_figures(1, workers=0)
     with pytest.raises(ValueError, match="free_hand_tilt"):
         fam.family_figures(1, hand_yaw=False, free_hand_tilt="torso")
+    with pytest.raises(ValueError, match="paper: expected one of eq37, eq41, eq42"):
+        fam.family_figures(1, paper="eq99")
+    with pytest.raises(ValueError, match="paper replaces the servo tracker"):
+        fam.family_figures(1, paper="eq37", free_hand_tilt="torso")
