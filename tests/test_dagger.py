@@ -148,3 +148,24 @@ def test_iteration_zero_can_read_a_dataset(tmp_path, monkeypatch):
     assert json.loads((two / "dagger.json").read_text())[0]["labels"] == 2 * ds.total_steps
     with pytest.raises(ConfigError, match="demos: expected a Minari dataset id, a list of them, or null"):
         resolve("EvaHandrail-v0", {"demos": []})
+
+
+def test_the_expert_plans_the_scenario_the_env_was_given(tmp_path):
+    """A ``scenario=`` in the env's arguments is the task the expert plans and labels, not the id's
+    built-in one: a goal moved 5 cm back along the rail is where the expert's episode ends."""
+    from baselines.expert.demos import make_env
+    from eva_gym.scenario import load_scenario
+
+    sc = load_scenario("along_rail").to_dict()
+    sc["name"] = "along_rail_shorter"
+    sc["goal"]["position"][0] -= 0.05
+    f = tmp_path / "shorter.yaml"
+    f.write_text(yaml.safe_dump(sc, sort_keys=False))
+    env = make_env("EvaHandrail-v0", scenario=str(f))
+    try:
+        rec = collect_episode(env, EpisodeExpert("EvaHandrail-v0", env), seed=3, beta=1.0)
+        torso = env.unwrapped.data.xpos[env.unwrapped.torso_body_id].copy()
+    finally:
+        env.close()
+    assert rec["success"] and rec["final_position_error_m"] <= 0.03  # measured against the moved goal
+    assert np.linalg.norm(torso[:2] - np.asarray(sc["goal"]["position"][:2])) < 0.06

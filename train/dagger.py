@@ -22,9 +22,10 @@ labels, learner and takeover steps, how often the episodes reached the goal, BC 
 :func:`train.run.train` (``evaluations.json``, ``eval_curve.png``; x axis: env steps collected).
 
 Settings live in ``train/hyperparams/dagger.yml`` (per env id); :class:`DaggerConfig` checks them.
-The crawl family (``EvaCrawl-v0``/``v1``) draws a task per reset and plans it
-(:func:`baselines.expert.rollout.plan_for`, cached per task seed in the process); a task the
-planner cannot solve is skipped and counted.
+Every episode's task is planned as the expert plans it (:func:`baselines.expert.rollout.plan_for`,
+cached per scenario): a fixed id's own, a ``scenario=`` of ``env_kwargs`` (any YAML file), or the
+crawl family's (``EvaCrawl-v0``/``v1``) drawn task; a task the planner cannot solve is skipped
+and counted.
 """
 from __future__ import annotations
 
@@ -175,40 +176,25 @@ def resolve(env_id: str, overrides: dict | None = None, path: Path | None = None
 
 # ----------------------------------------------------------------------------- the expert per episode
 class EpisodeExpert:
-    """The expert of the task ``env`` was reset to: for a fixed crawl id its one plan, for the crawl
-    family the drawn task's (planned here, cached by task seed). ``start(info)`` returns the expert
-    for that episode (reset), or None when the planner could not solve the task."""
+    """The expert of the task ``env`` was reset to: its scenario planned by
+    :func:`baselines.expert.rollout.plan_for` (cached per scenario and action space; a fixed crawl
+    id's own task, a ``scenario=`` given in ``env_kwargs``, or the crawl family's drawn task), with
+    :func:`~baselines.expert.rollout.expert_params` of the env's action space and ``overrides``.
+    ``start(info)`` returns the expert for that episode (reset), or None when the planner could
+    not solve the task."""
 
     def __init__(self, env_id: str, env, overrides: dict | None = None):
-        from eva_gym.registration import CRAWL_IDS
-
         self.env_id, self.env, self.overrides = env_id, env, dict(overrides or {})
-        self.family = env_id in CRAWL_IDS
-        self._fixed = None
-        self._plans: dict[int, object] = {}
 
     def start(self, info: dict):
         from baselines.expert.policy import PlanExpert
         from baselines.expert.rollout import expert_params, plan_for
 
         u = self.env.unwrapped
-        if not self.family:
-            if self._fixed is None:
-                from baselines.expert.rollout import solved_plan
-                from eva_gym.registration import ENV_SCENARIOS
-
-                self._fixed = PlanExpert(solved_plan(ENV_SCENARIOS[self.env_id]), self.env,
-                                         expert_params(u.scenario, hand_yaw=u.hand_yaw, **self.overrides))
-            self._fixed.reset()
-            return self._fixed
-        key = int(info["task_seed"])
-        if key not in self._plans:
-            res = plan_for(u.scenario, u.hand_yaw)
-            self._plans[key] = res.plan if res.success else None
-        plan = self._plans[key]
-        if plan is None:
+        res = plan_for(u.scenario, u.hand_yaw)
+        if not res.success:
             return None
-        expert = PlanExpert(plan, self.env, expert_params(u.scenario, hand_yaw=u.hand_yaw, **self.overrides))
+        expert = PlanExpert(res.plan, self.env, expert_params(u.scenario, hand_yaw=u.hand_yaw, **self.overrides))
         expert.reset()
         return expert
 
