@@ -94,11 +94,13 @@ def _float(text: str):
         return None
 
 
-def check_values(cfg: dict, where: str, overrides: dict | None = None) -> dict:
+def check_values(cfg: dict, where: str, overrides: dict | None = None, kinds: dict | None = None) -> dict:
     """Refuse a value of the wrong kind (``n_steps=abc``) with a ConfigError naming the key;
-    integral floats of integer keys (YAML's ``1e6``) become ints. Returns ``cfg``."""
+    integral floats of integer keys (YAML's ``1e6``) become ints. Returns ``cfg``. ``kinds``: the
+    table of (words, test) per key (default :data:`VALUE_KINDS`)."""
+    kinds = VALUE_KINDS if kinds is None else kinds
     for k, v in cfg.items():
-        want, ok = VALUE_KINDS.get(k, (None, None))
+        want, ok = kinds.get(k, (None, None))
         if ok is None:
             continue
         if not ok(v):

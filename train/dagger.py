@@ -41,10 +41,22 @@ import numpy as np
 import yaml
 
 from eva_gym import cli
-from train.config import ConfigError, parse_override, policy_kwargs
+from train.config import _BOOL, VALUE_KINDS, ConfigError, _int, _num, check_values, parse_override, policy_kwargs
 
 PROG = "python -m train.dagger"
 RETRAIN = ("warm", "scratch")
+_MAPPING = ("a mapping", lambda v: isinstance(v, dict))
+DAGGER_KINDS = {
+    **{k: VALUE_KINDS[k] for k in ("bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_lr_schedule")},
+    **{k: _int(1) for k in ("demo_episodes", "episodes_per_iteration", "bc_epochs_per_iteration")},
+    **{k: _int(0) for k in ("iterations", "eval_episodes")},
+    **{k: _num(0) for k in ("demo_action_noise", "takeover_drift_m")},
+    **{k: _num(0, hi=1) for k in ("beta0", "beta_decay")},
+    **{k: _BOOL for k in ("eval_every_iteration", "takeover_grasp")},
+    "retrain": (" or ".join(RETRAIN), lambda v: v in RETRAIN),
+    "env_kwargs": _MAPPING, "expert": _MAPPING,
+}
+"""What each DAgger setting may be (words, test), in :func:`train.config.check_values`' form."""
 GRASP_ENTRIES = (3, 7)
 """The grasp commands' indices in the hand_target action (eva_gym.env's action table)."""
 
@@ -95,44 +107,17 @@ class DaggerConfig:
     demos: str | list | None = None
     """Local Minari datasets of this env id (``python -m baselines.expert.demos``; one id or a list)
     as iteration 0's data, instead of collecting ``demo_episodes`` here (then not read)."""
-
-    def demo_ids(self) -> list[str]:
-        return [] if self.demos is None else [self.demos] if isinstance(self.demos, str) else list(self.demos)
     expert: dict = dataclasses.field(default_factory=dict)
     """:class:`baselines.expert.policy.ExpertParams` fields that the labelling expert changes
     (on top of :func:`baselines.expert.rollout.expert_params` of the task)."""
 
     def check(self) -> "DaggerConfig":
-        """ConfigError naming the first field whose value is not allowed; returns self."""
-        ints = {"demo_episodes": 1, "iterations": 0, "episodes_per_iteration": 1, "bc_epochs": 1,
-                "bc_epochs_per_iteration": 1, "bc_batch_size": 1, "eval_episodes": 0}
-        for k, lo in ints.items():
-            v = getattr(self, k)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-                raise ConfigError(f"dagger {k}: expected an integer >= {lo}, got {v!r}")
-        for k, (lo, hi, lo_open) in {"demo_action_noise": (0.0, None, False), "takeover_drift_m": (0.0, None, False), "beta0": (0.0, 1.0, False),
-                                     "beta_decay": (0.0, 1.0, False), "bc_learning_rate": (0.0, None, True)}.items():
-            v = getattr(self, k)
-            ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and np.isfinite(v)
-                  and (v > lo if lo_open else v >= lo) and (hi is None or v <= hi))
-            if not ok:
-                rng = f"{'>' if lo_open else '>='} {lo:g}" + (f" and <= {hi:g}" if hi is not None else "")
-                raise ConfigError(f"dagger {k}: expected a number {rng}, got {v!r}")
-        from train.config import BC_LR_SCHEDULES
-
-        if self.bc_lr_schedule not in BC_LR_SCHEDULES:
-            raise ConfigError(f"dagger bc_lr_schedule: expected one of {list(BC_LR_SCHEDULES)}, got {self.bc_lr_schedule!r}")
+        """ConfigError naming the first value :data:`DAGGER_KINDS` cannot judge and is not allowed
+        (the datasets, the expert's fields, the policy's arguments); returns self. :func:`resolve`
+        checks the rest by the table first."""
         ids = self.demos if isinstance(self.demos, list) else [self.demos]
         if self.demos is not None and (not ids or not all(isinstance(d, str) and d.strip() for d in ids)):
             raise ConfigError(f"dagger demos: expected a Minari dataset id, a list of them, or null, got {self.demos!r}")
-        if self.retrain not in RETRAIN:
-            raise ConfigError(f"dagger retrain: expected one of {list(RETRAIN)}, got {self.retrain!r}")
-        for k in ("eval_every_iteration", "takeover_grasp"):
-            if not isinstance(getattr(self, k), bool):
-                raise ConfigError(f"dagger {k}: expected true or false, got {getattr(self, k)!r}")
-        for k in ("env_kwargs", "expert"):
-            if not isinstance(getattr(self, k), dict):
-                raise ConfigError(f"dagger {k}: expected a mapping, got {getattr(self, k)!r}")
         from baselines.expert.policy import ExpertParams
 
         names = {f.name for f in dataclasses.fields(ExpertParams)}
@@ -145,6 +130,10 @@ class DaggerConfig:
             raise ConfigError(f"dagger expert: {e}") from None
         policy_kwargs(self.policy_kwargs)  # parses, or ConfigError
         return self
+
+    def demo_ids(self) -> list[str]:
+        """``demos`` as a list of dataset ids (empty: collect iteration 0 here)."""
+        return [] if self.demos is None else [self.demos] if isinstance(self.demos, str) else list(self.demos)
 
     def beta(self, iteration: int) -> float:
         """Probability of the expert's action in ``iteration`` (0: the expert alone)."""
@@ -167,10 +156,7 @@ def resolve(env_id: str, overrides: dict | None = None, path: Path | None = None
                and f.name not in entry]
     if missing:
         raise ConfigError(f"{path.name} {env_id}: missing setting(s) {missing}")
-    for f in dataclasses.fields(DaggerConfig):  # YAML's 1e-3 and 4.0 as the field's kind
-        v = entry.get(f.name)
-        if f.type == "int" and isinstance(v, float) and v.is_integer():
-            entry[f.name] = int(v)
+    check_values(entry, f"{path.name} {env_id}:", overrides, DAGGER_KINDS)  # YAML's 4.0 becomes 4
     return DaggerConfig(**entry).check()
 
 
@@ -258,24 +244,24 @@ def train_dagger(env_id: str, out: Path, seed: int = 0, overrides: dict | None =
         crawl = sorted(k for k in DEFAULT_IDS if k != "EvaReach-v0")
         raise ConfigError(f"env: DAgger needs the planner's expert; expected one of {crawl}, got {env_id!r}")
     cfg = resolve(env_id, overrides)
-    if env_id not in gym.registry:
-        raise ConfigError(f"env: unknown id {env_id!r}")
     from train.from_demos import load_transitions
 
     probe = gym.make(env_id, **cfg.env_kwargs)
     want = probe.observation_space.shape[0]
     probe.close()
+    datasets = []
     for ds in cfg.demo_ids():
-        n_obs = load_transitions(ds).obs.shape[1]  # a missing dataset is refused here, before anything is built
-        if n_obs != want:
-            raise ConfigError(f"dagger demos {ds!r}: observations of size {n_obs}, {env_id} has {want}")
+        datasets.append(load_transitions(ds))  # a missing dataset is refused here, before anything is built
+        if datasets[-1].obs.shape[1] != want:
+            raise ConfigError(f"dagger demos {ds!r}: observations of size {datasets[-1].obs.shape[1]}, {env_id} has {want}")
     out = Path(out)
     with atomic_dir(out, overwrite) as tmp:
-        _dagger_into(tmp, out.name, env_id, cfg, seed, progress)
+        _dagger_into(tmp, out.name, env_id, cfg, seed, progress, datasets)
     return out
 
 
-def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int, show: bool) -> None:
+def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int, show: bool, datasets: list) -> None:
+    """The run of :func:`train_dagger` into ``out``; ``datasets``: the Transitions of ``cfg.demos``."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -292,7 +278,7 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
     torch.set_num_threads(1)
     env = make_env(env_id, action_noise=0.0, **cfg.env_kwargs)
     noisy = make_env(env_id, action_noise=cfg.demo_action_noise, **cfg.env_kwargs) if cfg.demo_action_noise > 0 else env
-    experts = {id(env): EpisodeExpert(env_id, env, cfg.expert), id(noisy): EpisodeExpert(env_id, noisy, cfg.expert)}
+    envs = [env] if noisy is env else [env, noisy]
     venv = VecNormalize(DummyVecEnv([lambda: gym.make(env_id, **cfg.env_kwargs)]), norm_obs=True, norm_reward=False)
     def new_model(k: int):
         return PPO("MlpPolicy", venv, seed=seed + k, policy_kwargs=policy_kwargs(cfg.policy_kwargs), device="cpu")
@@ -324,11 +310,8 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
             e = noisy if it == 0 else env
             row = {"iteration": it, "beta": beta, "episodes": 0, "skipped": 0, "learner_steps": 0, "takeover_steps": 0,
                    "labels": 0, "success": 0}
-            if it == 0 and cfg.demos:
-                from train.from_demos import load_transitions
-
-                for ds in cfg.demo_ids():
-                    tr = load_transitions(ds)
+            if it == 0 and datasets:
+                for tr in datasets:
                     obs_all.append(np.asarray(tr.obs, np.float64))
                     lab_all.append(np.asarray(tr.actions, np.float32))
                     it_all.append(np.zeros(len(tr), np.int16))
@@ -337,7 +320,7 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
                 row["datasets"] = cfg.demo_ids()
                 n = 0
             for _ in range(n):
-                rec = collect_episode(e, experts[id(e)], next_seed, beta, None if it == 0 else learner, rng,
+                rec = collect_episode(e, EpisodeExpert(env_id, e, cfg.expert), next_seed, beta, None if it == 0 else learner, rng,
                                       cfg.takeover_drift_m, cfg.takeover_grasp)
                 next_seed += 1
                 bar.update()
@@ -378,7 +361,7 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
                 evaluate(it)
     finally:
         bar.close()
-        for e in {id(env): env, id(noisy): noisy}.values():
+        for e in envs:
             e.close()
     wall = time.perf_counter() - t_start
     here = np.concatenate(it_all) >= (1 if cfg.demos else 0)  # a dataset's rows stay in the dataset
