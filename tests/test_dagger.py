@@ -169,3 +169,17 @@ def test_the_expert_plans_the_scenario_the_env_was_given(tmp_path):
         env.close()
     assert rec["success"] and rec["final_position_error_m"] <= 0.03  # measured against the moved goal
     assert np.linalg.norm(torso[:2] - np.asarray(sc["goal"]["position"][:2])) < 0.06
+
+
+def test_a_task_the_planner_cannot_solve_is_refused_before_any_episode(tmp_path):
+    from eva_gym.scenario import load_scenario
+
+    sc = load_scenario("along_rail").to_dict()
+    sc["name"] = "rails_under_the_torso"
+    for rail, y in zip(sc["handrails"], (0.2, -0.2)):
+        rail["start"][1] = rail["end"][1] = y
+    f = tmp_path / "under.yaml"
+    f.write_text(yaml.safe_dump(sc, sort_keys=False))
+    with pytest.raises(ConfigError, match="planner cannot solve the task 'rails_under_the_torso'.*start.position"):
+        train_dagger("EvaHandrail-v0", tmp_path / "run", progress=False, overrides={"env_kwargs": {"scenario": str(f)}})
+    assert not (tmp_path / "run").exists()

@@ -239,6 +239,7 @@ def train_dagger(env_id: str, out: Path, seed: int = 0, overrides: dict | None =
     import eva_gym  # noqa: F401
     from baselines.expert.demos import DEFAULT_IDS
     from eva_gym.cli import atomic_dir
+    from eva_gym.registration import CRAWL_IDS
 
     if env_id not in DEFAULT_IDS or env_id == "EvaReach-v0":
         crawl = sorted(k for k in DEFAULT_IDS if k != "EvaReach-v0")
@@ -247,8 +248,15 @@ def train_dagger(env_id: str, out: Path, seed: int = 0, overrides: dict | None =
     from train.from_demos import load_transitions
 
     probe = gym.make(env_id, **cfg.env_kwargs)
-    want = probe.observation_space.shape[0]
+    want, u = probe.observation_space.shape[0], probe.unwrapped
     probe.close()
+    if env_id not in CRAWL_IDS:  # one task for the whole run: an unsolvable one is refused before any episode
+        from baselines.expert.rollout import plan_for
+
+        res = plan_for(u.scenario, u.hand_yaw)  # cached: the episodes reuse this solve
+        if not res.success:
+            raise ConfigError(f"dagger {env_id}: the planner cannot solve the task {u.scenario.name!r}, so there is "
+                              f"no expert to label it: {res.reason}")
     datasets = []
     for ds in cfg.demo_ids():
         datasets.append(load_transitions(ds))  # a missing dataset is refused here, before anything is built
