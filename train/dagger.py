@@ -230,6 +230,15 @@ def collect_episode(env, experts: EpisodeExpert, seed: int, beta: float, learner
 
 
 # ----------------------------------------------------------------------------- the loop
+def check_env(env_id: str) -> None:
+    """ConfigError unless ``env_id`` is a task the planner's expert can label (a crawl id)."""
+    from baselines.expert.demos import DEFAULT_IDS
+
+    if env_id not in DEFAULT_IDS or env_id == "EvaReach-v0":
+        crawl = sorted(k for k in DEFAULT_IDS if k != "EvaReach-v0")
+        raise ConfigError(f"env: DAgger needs the planner's expert; expected one of {crawl}, got {env_id!r}")
+
+
 def train_dagger(env_id: str, out: Path, seed: int = 0, overrides: dict | None = None, overwrite: bool = False,
                  progress: bool = True) -> Path:
     """Run DAgger (module docstring) into the run folder ``out``; returns it. Settings are checked
@@ -237,13 +246,10 @@ def train_dagger(env_id: str, out: Path, seed: int = 0, overrides: dict | None =
     import gymnasium as gym
 
     import eva_gym  # noqa: F401
-    from baselines.expert.demos import DEFAULT_IDS
     from eva_gym.cli import atomic_dir
     from eva_gym.registration import CRAWL_IDS
 
-    if env_id not in DEFAULT_IDS or env_id == "EvaReach-v0":
-        crawl = sorted(k for k in DEFAULT_IDS if k != "EvaReach-v0")
-        raise ConfigError(f"env: DAgger needs the planner's expert; expected one of {crawl}, got {env_id!r}")
+    check_env(env_id)
     cfg = resolve(env_id, overrides)
     from train.from_demos import load_transitions
 

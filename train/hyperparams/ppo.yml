@@ -33,3 +33,13 @@ EvaHandrail-v0: &handrail
 
 EvaMultiHandrail-v0:
   <<: *handrail
+
+# The task family (a new task per reset; `env_kwargs: {level: L}` or a list of levels, a
+# curriculum's mix; `python -m train.sweep --levels 0 0,1,2`): EvaHandrail-v0's settings, which
+# pure PPO has not been tuned past (results/rl/sweeps/ has what it reaches).
+EvaCrawl-v0: &crawl
+  <<: *handrail
+  env_kwargs: {level: 0}
+
+EvaCrawl-v1:
+  <<: *crawl

@@ -39,3 +39,11 @@ EvaHandrail-v0: &handrail
 
 EvaMultiHandrail-v0:
   <<: *handrail
+
+# The task family (see ppo.yml): EvaHandrail-v0's settings, not tuned past them.
+EvaCrawl-v0: &crawl
+  <<: *handrail
+  env_kwargs: {level: 0}
+
+EvaCrawl-v1:
+  <<: *crawl
