@@ -3,9 +3,9 @@
 Keys, measured side by side in one run on CPU, one torch thread:
 
 - ``policy_decision_us``: {env/algo: median wall time of one ``model.predict(obs, deterministic=True)``,
-  batch 1}, for SB3 PPO and SAC built with the project's EvaHandrail-v0 hyperparameters
-  (train/hyperparams; the network, not its weights, sets the cost), on EvaHandrail-v0 and EvaCrawl-v0
-  observations;
+  batch 1}, for SB3 PPO and SAC built with the project's hyperparameters
+  (train/hyperparams, each env id's own entry; the network, not its weights, sets the cost), on
+  EvaHandrail-v0 and EvaCrawl-v0 observations;
 - ``planner_solve_wall_s``: {task: wall time of ``plan_scenario`` in a fresh solver cache
   (candidate screening, the NLP's build and IPOPT), and ``.../warm``: the same task again with its
   solver built}, for EvaHandrail-v0's along_rail and the first tasks of the ``test`` suite;
@@ -28,9 +28,6 @@ import numpy as np
 from benchmarks._timing import median_call_us
 
 ENV_IDS = ("EvaHandrail-v0", "EvaCrawl-v0")
-HYPERPARAMS_OF = "EvaHandrail-v0"
-"""The hyperparameters (network) both envs' policies are built with: EvaCrawl-v0 has no entry of
-its own in train/hyperparams yet."""
 
 
 def policy_decision_us(n: int) -> tuple[dict, dict]:
@@ -48,7 +45,7 @@ def policy_decision_us(n: int) -> tuple[dict, dict]:
         u = env.unwrapped
         per_episode[env_id] = int(np.ceil(u.scenario.duration / u.dt))
         for name, cls in (("ppo", PPO), ("sac", SAC)):
-            cfg = resolve(name, HYPERPARAMS_OF)
+            cfg = resolve(name, env_id)
             kw = {k: v for k, v in cfg.items() if k in ALGO_KEYS[name] and k not in ("n_envs",)}
             model = cls("MlpPolicy", env, seed=0, device="cpu", policy_kwargs=policy_kwargs(cfg.get("policy_kwargs")),
                         **kw)

@@ -111,6 +111,11 @@ class EvaCrawlEnv(EvaHandrailEnv):
         self._obs = np.zeros(CRAWL_OBS_DIM)
         self._place(self.scenario)
 
+    def set_levels(self, level) -> None:
+        """Draw the next resets' tasks from ``level`` (one of ``LEVELS`` or a list of them; ValueError
+        otherwise): a curriculum moves the env on this way mid-training (``VecEnv.env_method``)."""
+        self.levels = self._check_levels(level)
+
     @staticmethod
     def _check_levels(level) -> tuple[int, ...]:
         levels = list(level) if isinstance(level, (list, tuple)) else [level]

@@ -454,3 +454,34 @@ def test_behaviour_cloning_learning_rate_schedule():
     with pytest.raises(ConfigError, match="bc_lr_schedule: expected constant or cosine"):
         resolve("ppo", "EvaHandrail-v0", {"bc_lr_schedule": "linear"}, demos=True)
     env.close()
+
+
+def test_a_curriculum_moves_the_crawl_envs_on_by_level(tmp_path):
+    """curriculum: the training envs start on the first stage's levels and move on at each stage's
+    env steps (the env's own set_levels, through VecEnv.env_method); evaluation and the saved run
+    are on the last stage's levels. A bad curriculum, or one on a task without levels, is refused by name."""
+    from train.run import make_vec_env
+
+    venv = make_vec_env("EvaCrawl-v0", 2, 0, {"level": 0}, None, "dummy")
+    venv.env_method("set_levels", [1, 2])
+    venv.reset()
+    assert venv.get_attr("levels") == [(1, 2), (1, 2)]
+    assert {e.unwrapped.task_level for e in venv.envs} <= {1, 2}
+    with pytest.raises(ValueError, match="level: expected one of"):
+        venv.env_method("set_levels", 3)
+    venv.close()
+
+    spec = RunSpec("ppo", "EvaCrawl-v0", 256, 0, tmp_path / "run",
+                   overrides={"n_steps": 64, "batch_size": 64, "n_epochs": 1, "curriculum": [[0, 0], [128, [0, 1]]]},
+                   eval_freq=128, eval_episodes=1, progress_bar=False)
+    out = train(spec)
+    rows = json.loads((out / "evaluations.json").read_text())
+    assert [(r["timesteps"], r["training_levels"]) for r in rows] == [(0, 0), (128, 0), (256, [0, 1])]
+    cfg = yaml.safe_load((out / "config.yml").read_text())
+    assert cfg["env_kwargs"]["level"] == [0, 1] and cfg["hyperparams"]["curriculum"] == [[0, 0], [128, [0, 1]]]
+    for bad in ([[10, 0]], [[0, 0], [0, 1]], [[0, 3]], [[0, []]], "0"):
+        with pytest.raises(ConfigError, match="curriculum: expected"):
+            resolve("ppo", "EvaCrawl-v0", {"curriculum": bad})
+    with pytest.raises(ConfigError, match="curriculum: EvaHandrail-v0 has one task"):
+        train(RunSpec("ppo", "EvaHandrail-v0", 64, 0, tmp_path / "r2", overrides={"curriculum": [[0, 0]]}))
+    assert not (tmp_path / "r2").exists()

@@ -18,7 +18,7 @@ ALGORITHMS = ("sac", "ppo")
 # Keys this project's trainer understands beside the algorithm's own constructor arguments.
 RUNNER_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
                "vec_env", "bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_freeze_obs_normalization",
-               "bc_critic_warmup_steps", "bc_interleave_batches", "bc_interleave_weight", "bc_episodes", "bc_lr_schedule"}
+               "bc_critic_warmup_steps", "bc_interleave_batches", "bc_interleave_weight", "bc_episodes", "bc_lr_schedule", "curriculum"}
 ALGO_KEYS = {
     "ppo": {"learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range",
             "clip_range_vf", "normalize_advantage", "ent_coef", "vf_coef", "max_grad_norm", "use_sde",
@@ -83,8 +83,24 @@ VALUE_KINDS: dict[str, tuple[str, Any]] = {
     "env_kwargs": ("a mapping, or null", lambda v: v is None or isinstance(v, dict)),
     "policy_kwargs": ("a mapping or a \"dict(...)\" string, or null", lambda v: v is None or isinstance(v, (dict, str))),
     "action_noise": ("null (action noise objects are not configurable here)", lambda v: v is None),
+    "curriculum": ("null, or a list of [env steps, level or list of levels] pairs, the first at 0 steps and the "
+                   "steps increasing (levels: 0, 1, 2)", lambda v: v is None or _is_curriculum(v)),
 }
 """What each hyperparameter's value may be (words, test): checked before anything is built."""
+
+
+def _is_curriculum(v) -> bool:
+    from eva_gym.generator import LEVELS
+
+    def levels_ok(lv):
+        lv = lv if isinstance(lv, list) else [lv]
+        return bool(lv) and all(_is_int(x) and x in LEVELS for x in lv)
+
+    if not isinstance(v, list) or not v or not all(isinstance(p, list) and len(p) == 2 for p in v):
+        return False
+    steps = [p[0] for p in v]
+    return (all(_is_int(t) for t in steps) and steps[0] == 0 and all(b > a for a, b in zip(steps, steps[1:]))
+            and all(levels_ok(p[1]) for p in v))
 
 
 def _float(text: str):

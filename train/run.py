@@ -98,6 +98,11 @@ def train(spec: RunSpec) -> Path:
     ppo_only = [k for k in ("bc_critic_warmup_steps", "bc_interleave_batches") if cfg.get(k)]
     if ppo_only and spec.algo != "ppo":
         raise ConfigError(f"{', '.join(ppo_only)}: PPO only (SAC keeps its demonstrations in the replay buffer)")
+    if cfg.get("curriculum") is not None:
+        from eva_gym.registration import CRAWL_IDS
+
+        if spec.env_id not in CRAWL_IDS:
+            raise ConfigError(f"curriculum: {spec.env_id} has one task; a curriculum over levels is for {', '.join(CRAWL_IDS)}")
     timesteps = int(spec.timesteps if spec.timesteps is not None else cfg["n_timesteps"])
     if timesteps < 1:
         raise ConfigError(f"timesteps: expected >= 1, got {timesteps}")
@@ -124,8 +129,12 @@ def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timest
 
     (out / "monitor").mkdir()
     env_kwargs = dict(cfg.get("env_kwargs") or {})
+    stages = [(int(t), lv) for t, lv in cfg.get("curriculum") or []]
+    if stages:  # train from the first stage's levels, evaluate (and save for train.evaluate) on the last's
+        env_kwargs["level"] = stages[-1][1]
     n_envs = int(cfg.get("n_envs", 1))
-    venv = make_vec_env(spec.env_id, n_envs, spec.seed, env_kwargs, out / "monitor", cfg.get("vec_env", "dummy"))
+    venv = make_vec_env(spec.env_id, n_envs, spec.seed, {**env_kwargs, **({"level": stages[0][1]} if stages else {})},
+                        out / "monitor", cfg.get("vec_env", "dummy"))
     try:
         vecnorm = None
         if cfg.get("normalize"):
@@ -167,13 +176,26 @@ def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timest
         seeds = [EVAL_SEED_BASE + spec.seed * 1000 + i for i in range(spec.eval_episodes)]
         rows: list[dict] = []
 
+        stage = [0]
+
         def evaluate(steps: int) -> None:
             t0 = time.perf_counter()
             summary = summarize(run_episodes(sb3_policy(model, vecnorm), spec.env_id, seeds, env_kwargs))
             rows.append({"timesteps": steps, "success_rate": summary["success_rate"], "return_mean": summary["return_mean"],
                          "final_position_error_m": summary["final_position_error_m"],
-                         "wall_time_s": time.perf_counter() - t_start, "eval_time_s": time.perf_counter() - t0})
+                         "wall_time_s": time.perf_counter() - t_start, "eval_time_s": time.perf_counter() - t0,
+                         **({"training_levels": stages[stage[0]][1]} if stages else {})})
             _write_curve(out, rows, name)
+
+        class Curriculum(BaseCallback):
+            """Moves the training envs on to the next stage's levels once its env steps are reached."""
+
+            def _on_step(self) -> bool:
+                k = max(i for i, (t, _) in enumerate(stages) if self.num_timesteps >= t)
+                if k != stage[0]:
+                    stage[0] = k
+                    self.training_env.env_method("set_levels", stages[k][1])
+                return True
 
         class PeriodicEval(BaseCallback):
             def _on_step(self) -> bool:
@@ -183,7 +205,7 @@ def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timest
 
         t_start = time.perf_counter()
         evaluate(0)
-        model.learn(total_timesteps=timesteps, callback=[PeriodicEval(), *finetune], progress_bar=spec.progress_bar)
+        model.learn(total_timesteps=timesteps, callback=[PeriodicEval(), *finetune, *([Curriculum()] if stages else [])], progress_bar=spec.progress_bar)
         if not rows or rows[-1]["timesteps"] != model.num_timesteps:
             evaluate(model.num_timesteps)
         wall = time.perf_counter() - t_start

@@ -35,8 +35,10 @@ EvaMultiHandrail-v0:
   <<: *handrail
 
 # The task family (a new task per reset; `env_kwargs: {level: L}` or a list of levels, a
-# curriculum's mix; `python -m train.sweep --levels 0 0,1,2`): EvaHandrail-v0's settings, which
-# pure PPO has not been tuned past (results/rl/sweeps/ has what it reaches).
+# mix drawn uniformly; `python -m train.sweep --levels 0 0,1,2`), or a curriculum, the levels by
+# env steps (`curriculum: [[0, 0], [200000, [0, 1]], [400000, [0, 1, 2]]]`: trained from the first
+# stage's, evaluated and saved on the last's): EvaHandrail-v0's settings, which pure PPO has not
+# been tuned past (results/rl/sweeps/ has what it reaches).
 EvaCrawl-v0: &crawl
   <<: *handrail
   env_kwargs: {level: 0}
