@@ -53,6 +53,7 @@ def test_a_level_reaches_the_env_of_its_trial():
     (["--env", "EvaReach-v0", "--algos", "sac", "--hyperparams", "sac.gamma=2"], "gamma"),
     (["--env", "EvaReach-v0", "--algos", "ppo", "--hyperparams", "bc_epochs=3"], "need --demos"),
     (["--env", "EvaReach-v0", "--tasks", "3"], "--tasks: needs --suite"),
+    (["--env", "EvaCrawl-v0", "--algos", "ppo", "--levels", "1", "--hyperparams", "curriculum=[[0, 0]]"], "not with a curriculum"),
     (["--env", "EvaCrawl-v0", "--suite", "nope"], "nope"),
     (["--env", "EvaReach-v0", "--seeds", "0", "0"], "each value once"),
     (["--env", "EvaReach-v0", "--algos", "dagger"], "DAgger needs the planner's expert"),

@@ -177,6 +177,8 @@ def check(spec: SweepSpec) -> list[dict]:
         from eva_gym.suites import load_suite
 
         load_suite(spec.suite, spec.tasks)  # a bad suite name or file is refused here
+    if spec.levels != [None] and any(ov.get("curriculum") is not None for ov in spec.overrides.values()):
+        raise ConfigError("--levels: not with a curriculum in --hyperparams (the curriculum sets the levels)")
     trials = grid(spec)
     for t in trials:
         ov = trial_overrides(spec, t["algo"], t["levels"])
