@@ -20,6 +20,10 @@ Keys (``python -m benchmarks``):
 - ``sim_seconds_per_wall_second``: simulated seconds per wall second of the env, per policy
   (target >= 25 on one core of these 2-core machines; robot.xml's RK4 costs about 3.5x the
   implicitfast it replaced, ``integrator_cost_ratio`` in ``benchmarks.physics``).
+- ``vector_sim_seconds_per_wall_second``: {n: the same for ``gymnasium.vector.AsyncVectorEnv``
+  of n EvaHandrail-v0 copies, one process each, random actions, autoreset}, n = 1 and 2: what a
+  trainer with n environment processes gets on the machine's cores (``2 / 1`` is the scaling;
+  issue 19's ">= 25 on 2 cores" read as the machine rather than one core).
 
 Each figure is the median of interleaved repeats (the machines are shared and noisy), each
 ratio taken from an env run and the raw run right after it.
@@ -56,6 +60,26 @@ def _env_runner(env, policy: str):
                 env.reset()
     run(50)
     return run
+
+
+def _vector_rate(n_envs: int, steps: int, rep: int) -> float:
+    """Median env steps/s (all copies together) of an AsyncVectorEnv of ``n_envs`` EvaHandrail-v0."""
+    venv = gym.vector.AsyncVectorEnv([lambda: gym.make("EvaHandrail-v0")] * n_envs)
+    try:
+        venv.reset(seed=0)
+        venv.action_space.seed(0)
+        actions = [venv.action_space.sample() for _ in range(64)]
+        for i in range(20):
+            venv.step(actions[i & 63])
+        rates = []
+        for _ in range(rep):
+            t = time.perf_counter()
+            for i in range(steps):
+                venv.step(actions[i & 63])
+            rates.append(steps * n_envs / (time.perf_counter() - t))
+        return float(np.median(rates))
+    finally:
+        venv.close()
 
 
 def _raw_runner(m, d):
@@ -157,6 +181,7 @@ def run(quick: bool = True) -> dict:
         "humanoid_v5_sim_seconds_per_wall_second": med(hum_r) * hum.unwrapped.dt,
         "reference_env_to_raw_ratio": {name: _gym_reference(name, n_env, rep) for name in ("Ant-v5", "HalfCheetah-v5")},
         "sim_seconds_per_wall_second": {p: med(v) * u.dt for p, v in env_r.items()},
+        "vector_sim_seconds_per_wall_second": {str(n): _vector_rate(n, n_env // 2, rep) * u.dt for n in (1, 2)},
     }
 
 

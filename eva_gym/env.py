@@ -46,6 +46,8 @@ OBSERVATION_STRUCTURE = {
     "time_left": 1,
 }
 OBS_DIM = sum(OBSERVATION_STRUCTURE.values())
+GRASP_ACTION_INDICES = {"hand_target": (3, 7), "joint_torque": (14, 15)}
+"""Per control mode, the (left, right) grasp commands' indices in the action: > 0 close / hold, <= 0 open."""
 
 
 def observation_slices(structure: dict) -> dict:
@@ -324,6 +326,8 @@ class EvaHandrailEnv(gym.Env):
         self.model = new_model(self.scene)  # private: the latch writes eq_data, the tracker gains
         self.data = mujoco.MjData(self.model)
         self.control_mode = control_mode
+        self.grasp_action_indices = GRASP_ACTION_INDICES[control_mode]
+        """The (left, right) grasp commands' indices in the action (the action table above)."""
         self.frame_skip = int(frame_skip)
         self.dt = self.frame_skip * float(self.model.opt.timestep)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
@@ -587,10 +591,8 @@ class EvaHandrailEnv(gym.Env):
     def step(self, action):
         a = self._check_action(action)
         m, d = self.model, self.data
-        if self.control_mode == "hand_target":
-            cmd = (a[3] > 0.0, a[7] > 0.0)
-        else:
-            cmd = (a[14] > 0.0, a[15] > 0.0)
+        gl, gr = self.grasp_action_indices
+        cmd = (a[gl] > 0.0, a[gr] > 0.0)
         events = self._apply_grasp_commands(cmd)
 
         self.contact_impulse_Ns = 0.0

@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from train.config import ConfigError
-from train.dagger import GRASP_ENTRIES, DaggerConfig, EpisodeExpert, collect_episode, resolve, train_dagger
+from eva_gym.env import GRASP_ACTION_INDICES
+from train.dagger import DaggerConfig, EpisodeExpert, collect_episode, resolve, train_dagger
 
 
 def test_settings_are_checked_by_name():
@@ -52,7 +53,7 @@ def test_the_expert_alone_reaches_the_goal_and_its_labels_are_what_ran():
     assert rec["success"] and rec["final_position_error_m"] <= 0.03
     assert rec["learner_steps"] == 0 and rec["takeover_steps"] == 0
     assert rec["labels"].shape == (rec["steps"], 8) and rec["obs"].shape == (rec["steps"], 67)
-    assert set(np.unique(rec["labels"][:, list(GRASP_ENTRIES)])) <= {-1.0, 1.0}
+    assert set(np.unique(rec["labels"][:, list(GRASP_ACTION_INDICES["hand_target"])])) <= {-1.0, 1.0}
 
 
 def test_the_expert_takes_over_a_release_it_would_not_make():

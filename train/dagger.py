@@ -57,8 +57,6 @@ DAGGER_KINDS = {
     "env_kwargs": _MAPPING, "expert": _MAPPING,
 }
 """What each DAgger setting may be (words, test), in :func:`train.config.check_values`' form."""
-GRASP_ENTRIES = (3, 7)
-"""The grasp commands' indices in the hand_target action (eva_gym.env's action table)."""
 
 
 @dataclass
@@ -212,7 +210,7 @@ def collect_episode(env, experts: EpisodeExpert, seed: int, beta: float, learner
         else:
             a = np.asarray(learner(obs), dtype=np.float32)
             held = np.asarray(obs[latched_at]) > 0.5
-            g = list(GRASP_ENTRIES)
+            g = list(u.grasp_action_indices)
             off = takeover_drift_m > 0 and np.linalg.norm(
                 u.data.xpos[u.torso_body_id] - expert.reference(expert.plan_time(), blend=False)[0]) > takeover_drift_m
             if off or (takeover_grasp and np.any(held & ((a[g] > 0) != (label[g] > 0)))):
