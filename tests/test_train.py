@@ -485,3 +485,51 @@ def test_a_curriculum_moves_the_crawl_envs_on_by_level(tmp_path):
     with pytest.raises(ConfigError, match="curriculum: EvaHandrail-v0 has one task"):
         train(RunSpec("ppo", "EvaHandrail-v0", 64, 0, tmp_path / "r2", overrides={"curriculum": [[0, 0]]}))
     assert not (tmp_path / "r2").exists()
+
+
+def test_release_rows_are_found_and_weighting_them_pulls_the_clone_to_open():
+    """release_rows: a held hand's label <= 0 (one per release); bc_release_weight weights them in
+    the BC loss, and the clone's grasp command on those states moves towards opening."""
+    import torch as th
+    from stable_baselines3 import PPO
+
+    from eva_gym.env import GRASP_ACTION_INDICES
+    from train.from_demos import Transitions, behaviour_clone, release_rows, release_weights
+
+    env = gym.make("EvaHandrail-v0")
+    u = env.unwrapped
+    lat, grasp = u.observation_structure["latched"], u.grasp_action_indices
+    assert grasp == GRASP_ACTION_INDICES["hand_target"] == (3, 7)
+    rng = np.random.default_rng(0)
+    n = 2048
+    obs = rng.normal(scale=0.1, size=(n, u.observation_space.shape[0]))
+    obs[:, lat] = 1.0
+    act = np.zeros((n, u.action_space.shape[0]), np.float32)
+    act[:, list(grasp)] = 1.0
+    rel = np.zeros(n, bool)
+    rel[:32] = True  # the left hand opens on 32 states a little apart from the others
+    obs[rel, 0] += 0.2
+    act[rel, grasp[0]] = -1.0
+    obs[40:60, lat.start] = 0.0  # a free hand's open label is not a release
+    act[40:60, grasp[0]] = -1.0
+    demos = Transitions(obs, act, np.zeros(n), obs, np.zeros(n))
+    assert np.array_equal(release_rows(obs, act, lat, grasp), rel)
+    assert release_weights(demos, lat, grasp, 1.0) is None
+    w = release_weights(demos, lat, grasp, 20.0)
+    assert set(w[rel]) == {20.0} and set(w[~rel]) == {1.0}
+
+    def clone(weights):
+        th.manual_seed(0)
+        model = PPO("MlpPolicy", env, seed=0, device="cpu")
+        behaviour_clone(model, demos, epochs=10, batch_size=128, weights=weights)
+        with th.no_grad():
+            mean = model.policy.get_distribution(th.as_tensor(obs[rel], dtype=th.float32)).distribution.mean
+        return float(mean[:, grasp[0]].mean())
+
+    plain, weighted = clone(None), clone(w)
+    assert plain > 0.5 and weighted < plain - 0.5, (plain, weighted)
+    with pytest.raises(ValueError, match="weights: expected 2048 finite values > 0"):
+        behaviour_clone(PPO("MlpPolicy", env, seed=0, device="cpu"), demos, epochs=1, weights=w[:10])
+    with pytest.raises(ConfigError, match="bc_release_weight: expected a number > 0"):
+        resolve("ppo", "EvaHandrail-v0", {"bc_release_weight": 0}, demos=True)
+    env.close()

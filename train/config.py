@@ -18,7 +18,7 @@ ALGORITHMS = ("sac", "ppo")
 # Keys this project's trainer understands beside the algorithm's own constructor arguments.
 RUNNER_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
                "vec_env", "bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_freeze_obs_normalization",
-               "bc_critic_warmup_steps", "bc_interleave_batches", "bc_interleave_weight", "bc_episodes", "bc_lr_schedule", "curriculum"}
+               "bc_critic_warmup_steps", "bc_interleave_batches", "bc_interleave_weight", "bc_episodes", "bc_lr_schedule", "bc_release_weight", "curriculum"}
 ALGO_KEYS = {
     "ppo": {"learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range",
             "clip_range_vf", "normalize_advantage", "ent_coef", "vf_coef", "max_grad_norm", "use_sde",
@@ -72,6 +72,7 @@ VALUE_KINDS: dict[str, tuple[str, Any]] = {
     **{k: _num(0, lo_open=True, none=True) for k in ("clip_range_vf", "target_kl")},
     **{k: _num(0, hi=1) for k in ("gamma", "gae_lambda", "tau")},
     **{k: _num(0) for k in ("vf_coef", "bc_interleave_weight")},
+    "bc_release_weight": _num(0, lo_open=True),
     "ent_coef": ("a number >= 0, or auto / auto_<initial value> (SAC)", lambda v: (_is_num(v) and v >= 0) or _AUTO(v)),
     "target_entropy": ("a number, or auto", lambda v: _is_num(v) or v == "auto"),
     **{k: _BOOL for k in ("normalize", "normalize_advantage", "use_sde", "optimize_memory_usage", "use_sde_at_warmup",

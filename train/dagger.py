@@ -47,7 +47,7 @@ PROG = "python -m train.dagger"
 RETRAIN = ("warm", "scratch")
 _MAPPING = ("a mapping", lambda v: isinstance(v, dict))
 DAGGER_KINDS = {
-    **{k: VALUE_KINDS[k] for k in ("bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_lr_schedule")},
+    **{k: VALUE_KINDS[k] for k in ("bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_lr_schedule", "bc_release_weight")},
     **{k: _int(1) for k in ("demo_episodes", "episodes_per_iteration", "bc_epochs_per_iteration")},
     **{k: _int(0) for k in ("iterations", "eval_episodes")},
     **{k: _num(0) for k in ("demo_action_noise", "takeover_drift_m")},
@@ -87,6 +87,8 @@ class DaggerConfig:
     bc_learning_rate: float
     bc_lr_schedule: str
     """"constant" or "cosine" (annealed to 0 over each clone's epochs)."""
+    bc_release_weight: float
+    """Loss weight of the labels that open a held hand (:func:`train.from_demos.release_weights`; 1: none)."""
     policy_kwargs: str
     takeover_drift_m: float
     """The expert takes the step over (HG-DAgger's intervention, Kelly et al. 2019) while the torso
@@ -283,7 +285,7 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
     from baselines.expert.demos import make_env
     from baselines.expert.perturb import START_KICK
     from eva_gym.cli import progress
-    from train.from_demos import FrozenRunningMeanStd, Transitions, behaviour_clone
+    from train.from_demos import FrozenRunningMeanStd, Transitions, behaviour_clone, release_weights
     from train.policy_eval import EVAL_SEED_BASE, run_episodes, sb3_policy, summarize
     from train.run import _versions, _write_curve
 
@@ -292,6 +294,9 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
     noisy = make_env(env_id, action_noise=cfg.demo_action_noise, **cfg.env_kwargs) if cfg.demo_action_noise > 0 else env
     envs = [env] if noisy is env else [env, noisy]
     venv = VecNormalize(DummyVecEnv([lambda: gym.make(env_id, **cfg.env_kwargs)]), norm_obs=True, norm_reward=False)
+    u = env.unwrapped
+    weights = lambda d: release_weights(d, u.observation_structure["latched"], u.grasp_action_indices,  # noqa: E731
+                                        cfg.bc_release_weight)
     def new_model(k: int):
         return PPO("MlpPolicy", venv, seed=seed + k, policy_kwargs=policy_kwargs(cfg.policy_kwargs), device="cpu")
 
@@ -356,7 +361,8 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
                                 next_obs=obs, dones=np.zeros(len(obs), np.float32))
             if it == 0:  # iteration 0's statistics, then frozen: later data must not move the clone's inputs
                 losses = behaviour_clone(model, demos, cfg.bc_epochs, cfg.bc_batch_size, cfg.bc_learning_rate,
-                                         vecnormalize=venv, seed=seed, lr_schedule=cfg.bc_lr_schedule)
+                                         vecnormalize=venv, seed=seed, lr_schedule=cfg.bc_lr_schedule,
+                                         weights=weights(demos))
                 venv.obs_rms = FrozenRunningMeanStd.of(venv.obs_rms)
             else:
                 if cfg.retrain == "scratch":
@@ -364,7 +370,7 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
                 epochs = cfg.bc_epochs if cfg.retrain == "scratch" else cfg.bc_epochs_per_iteration
                 losses = behaviour_clone(model, demos, epochs, cfg.bc_batch_size, cfg.bc_learning_rate,
                                          vecnormalize=venv, seed=seed + it, set_statistics=False,
-                                         lr_schedule=cfg.bc_lr_schedule)
+                                         lr_schedule=cfg.bc_lr_schedule, weights=weights(demos))
             row["bc_loss"] = float(losses[-1])
             row["wall_time_s"] = time.perf_counter() - t_start
             log.append(row)

@@ -109,9 +109,27 @@ class DemoReplayBuffer(ReplayBuffer):
             self.pos = self.n_demo
 
 
+def release_rows(obs: np.ndarray, actions: np.ndarray, latched: slice, grasp: tuple[int, int]) -> np.ndarray:
+    """The rows whose label opens a held hand (bool, per row): one step per release, among the many
+    that hold (``latched``: the observation's latched slice; ``grasp``: the action's grasp-command
+    indices, ``env.grasp_action_indices``; a command <= 0 opens)."""
+    held = np.asarray(obs)[:, latched] > 0.5
+    return (held & (np.asarray(actions)[:, list(grasp)] <= 0.0)).any(axis=1)
+
+
+def release_weights(demos: Transitions, latched: slice, grasp: tuple[int, int], weight: float) -> np.ndarray | None:
+    """Per-row loss weights for :func:`behaviour_clone`: ``weight`` on :func:`release_rows`, 1
+    elsewhere (None for weight 1: the plain mean). Measured in results/rl/bc_release/:
+    a clone of the expert's DART labels that never opens its first hold stays on the start
+    grips for the whole episode; weighting the release rows is what moves it."""
+    if float(weight) == 1.0:
+        return None
+    return np.where(release_rows(demos.obs, demos.actions, latched, grasp), float(weight), 1.0)
+
+
 def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int = 256, lr: float = 1e-3,
                     vecnormalize=None, seed: int = 0, set_statistics: bool = True,
-                    lr_schedule: str = "constant") -> list[float]:
+                    lr_schedule: str = "constant", weights: np.ndarray | None = None) -> list[float]:
     """Pretrain an SB3 PPO or SAC policy on (obs, action) pairs; returns the loss per epoch.
 
     PPO: maximize the Gaussian policy's log-likelihood of the expert actions. SAC: regress the
@@ -120,6 +138,8 @@ def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int
     (``set_statistics=False``: normalize with the statistics as they are, e.g. DAgger's later
     iterations, whose warm-started clone must see the inputs it was trained on).
     ``lr_schedule``: "constant", or "cosine" (the learning rate annealed to 0 over the epochs).
+    ``weights``: per-row loss weights (the loss is their weighted mean; :func:`release_weights`),
+    None for the plain mean.
     """
     if lr_schedule not in BC_LR_SCHEDULES:
         raise ConfigError(f"bc_lr_schedule: expected one of {list(BC_LR_SCHEDULES)}, got {lr_schedule!r}")
@@ -133,6 +153,9 @@ def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int
     device = model.device
     obs_t = th.as_tensor(obs, dtype=th.float32, device=device)
     act_t = th.as_tensor(np.clip(demos.actions, -1 + 1e-4, 1 - 1e-4), dtype=th.float32, device=device)
+    if weights is not None and (len(weights) != len(obs) or not np.all(np.isfinite(weights)) or np.any(np.asarray(weights) <= 0)):
+        raise ValueError(f"weights: expected {len(obs)} finite values > 0, one per row")
+    w_t = None if weights is None else th.as_tensor(weights, dtype=th.float32, device=device)
     policy = model.policy
     is_sac = hasattr(policy, "actor") and hasattr(model, "critic")
     params = policy.actor.parameters() if is_sac else policy.parameters()
@@ -148,10 +171,11 @@ def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int
         for i in range(0, len(perm), batch_size):
             idx = perm[i : i + batch_size].to(device)
             if is_sac:
-                loss = ((policy.actor(obs_t[idx], deterministic=True) - act_t[idx]) ** 2).mean()
+                per_row = ((policy.actor(obs_t[idx], deterministic=True) - act_t[idx]) ** 2).mean(dim=1)
             else:
                 _, log_prob, _ = policy.evaluate_actions(obs_t[idx], act_t[idx])
-                loss = -log_prob.mean()
+                per_row = -log_prob
+            loss = per_row.mean() if w_t is None else (w_t[idx] * per_row).sum() / w_t[idx].sum()
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -152,12 +152,14 @@ def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timest
                      verbose=spec.verbose, device="cpu", **algo_kwargs)
 
         if demos is not None:
-            from train.from_demos import behaviour_clone
+            from train.from_demos import behaviour_clone, release_weights
 
+            weights = release_weights(demos, venv.get_attr("observation_structure", [0])[0]["latched"],
+                                      venv.get_attr("grasp_action_indices", [0])[0], cfg.get("bc_release_weight", 1.0))
             bc_losses = behaviour_clone(model, demos, epochs=int(cfg.get("bc_epochs", 20)),
                                         batch_size=int(cfg.get("bc_batch_size", 256)),
                                         lr=float(cfg.get("bc_learning_rate", 1e-3)), vecnormalize=vecnorm, seed=spec.seed,
-                                        lr_schedule=str(cfg.get("bc_lr_schedule", "constant")))
+                                        lr_schedule=str(cfg.get("bc_lr_schedule", "constant")), weights=weights)
             (out / "bc_losses.json").write_text(json.dumps(bc_losses))
             if vecnorm is not None and cfg.get("bc_freeze_obs_normalization", False):
                 from train.from_demos import FrozenRunningMeanStd

@@ -22,6 +22,7 @@ EvaHandrail-v0: &crawl
   bc_batch_size: 256
   bc_learning_rate: !!float 1e-3
   bc_lr_schedule: constant
+  bc_release_weight: 1.0
   policy_kwargs: "dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-0.5)"
   eval_episodes: 8
   eval_every_iteration: false
