@@ -94,7 +94,7 @@ class DaggerConfig:
     """The expert takes the step over (HG-DAgger's intervention, Kelly et al. 2019) while the torso
     is farther than this from the plan's reference (m; 0: never), so that the labels come from
     states near the plan, where the expert recovers (it keeps its grasp schedule whatever the
-    torso does). Measured (results/rl/dagger.md): closer evaluations than without it, still no
+    torso does). Measured (results/rl/dagger/README.md): closer evaluations than without it, still no
     learner that reaches the goal on its own."""
     takeover_grasp: bool
     """The expert also takes the step over when the learner's grasp command on a held hand

@@ -3,7 +3,7 @@
 # sim time at 50 env steps/s; on EvaHandrail-v0 one labelled step costs ~2.7 ms (env 2.1, expert
 # 0.6), so this entry's 104 episodes take ~4 min on 2 cores.
 #
-# Measured on EvaHandrail-v0, seed 0, 8 kicked evaluation episodes (results/rl/dagger.md): no
+# Measured on EvaHandrail-v0, seed 0, 8 kicked evaluation episodes (results/rl/dagger/README.md): no
 # DAgger variant here reached the goal on its own (0/8 each; best mean final error 0.12 m, this
 # entry's settings after iteration 2), while behaviour cloning on the same number of DART labels
 # (`demo_episodes=104 iterations=0`) reached it on 3/8 (mean final error 1.5 cm).
