@@ -250,7 +250,10 @@ def test_demos_cli_refuses_bad_input_and_never_replaces_a_dataset(tmp_path, caps
                        (["--root", str(tmp_path / "afile")], "--root"), (["--root", ""], "--root"),
                        (["--action-noise", "-0.1"], "--action-noise"), (["--action-noise", "nan"], "--action-noise"),
                        (["--env", "CartPole-v1"], "--env"), (["--seed", "-1"], "--seed"),
-                       (["--workers", "2"], "--workers / --address: only for --env EvaCrawl-v0 or EvaCrawl-v1")):
+                       (["--workers", "2"], "--workers / --address: only for --env EvaCrawl-v0 or EvaCrawl-v1"),
+                       (["--level", "1"], "--level: only for --env EvaCrawl-v0 or EvaCrawl-v1"),
+                       (["--env", "EvaCrawl-v1", "--level", "3"], "--level: expected distinct levels among [0, 1, 2]"),
+                       (["--env", "EvaCrawl-v1", "--level", "1", "1"], "--level: expected distinct levels")):
         refused(capsys, demos.main, demos.PROG, argv, says)  # the datasets root: MINARI_DATASETS_PATH
     assert snapshot(tmp_path) == before
     # python -m baselines.demos (issue 21's name for it) is the same command, under its own name

@@ -107,6 +107,30 @@ def test_demos_collects_a_crawl_dataset_that_records_its_tasks(tmp_path, monkeyp
         (tmp_path / "eva" / "crawl-test-v0" / "labelling_log.jsonl").read_text().splitlines()[0])["task"]
 
 
+def test_demos_cli_draws_the_tasks_from_the_levels_asked(tmp_path, monkeypatch):
+    # --level reaches the env the tasks are drawn in (the planner and the episode are stand-ins:
+    # only the drawn tasks' levels are asserted)
+    import gymnasium as gym
+
+    from baselines.expert import demos, labelling
+
+    seen = []
+
+    def fake_label(env_id, seed, action_noise, env_kwargs):
+        env = gym.make(env_id, **env_kwargs)
+        _, info = env.reset(seed=int(seed))
+        seen.append(int(info["task_level"]))
+        env.close()
+        raise RuntimeError("stand-in: no episode")
+
+    monkeypatch.setattr(labelling, "label_episode", fake_label)
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
+    with pytest.raises(RuntimeError, match="no episode ran"):
+        demos.collect("EvaCrawl-v0", 6, "eva/lv-v0", workers=0, quiet=True,
+                      **{"level": demos.parse_args(["--env", "EvaCrawl-v0", "--level", "1", "2"]).level})
+    assert len(seen) == 6 and set(seen) <= {1, 2} and len(set(seen)) == 2
+
+
 def test_hand_yaw_labelling_plans_and_runs_the_hand_yaw_expert(monkeypatch):
     # EvaCrawl-v1 (hand_yaw=True): the task is planned with the hand-yaw expert's planner settings
     # (a stand-in planner here, that fails: the record says so; the expert's own 10-entry

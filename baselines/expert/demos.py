@@ -268,8 +268,18 @@ def parse_args(argv=None):
     ap.add_argument("--workers", type=integer(0), default=1,
                     help="EvaCrawl-v0/v1: Ray workers, one CPU each (embedded Ray; 0: no Ray, in this process)")
     ap.add_argument("--address", default=None, help="EvaCrawl-v0/v1: join the Ray cluster at this address (ray.init(address))")
+    ap.add_argument("--level", nargs="+", type=integer(0), default=None, metavar="L",
+                    help="EvaCrawl-v0/v1: the generator level(s) the tasks are drawn from (a list: uniformly per task; default 0)")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     a = ap.parse_args(argv)
+    if a.level is not None:
+        from eva_gym.generator import LEVELS
+
+        if a.env not in CRAWL_IDS:
+            raise UsageError(f"--level: only for --env {' or '.join(CRAWL_IDS)} (the task family), not {a.env}")
+        bad = [lv for lv in a.level if lv not in LEVELS]
+        if bad or len(set(a.level)) != len(a.level):
+            raise UsageError(f"--level: expected distinct levels among {list(LEVELS)}, got {a.level}")
     if a.env not in CRAWL_IDS and (a.workers != 1 or a.address):
         raise UsageError(f"--workers / --address: only for --env {' or '.join(CRAWL_IDS)} (its tasks are planned in "
                          f"parallel), not {a.env}")
@@ -288,8 +298,9 @@ def main(argv=None) -> int:
         os.environ["MINARI_DATASETS_PATH"] = a.root
     target = dataset_dir(a.out)
     refuse_existing(target, a.overwrite, shown=f"{a.out} (dataset folder {target})")
+    level = {} if a.level is None else {"level": a.level[0] if len(a.level) == 1 else list(a.level)}
     ds, succ = collect(a.env, a.episodes, a.out, a.seed, action_noise=a.action_noise, overwrite=a.overwrite, quiet=a.quiet,
-                       workers=a.workers, address=a.address)
+                       workers=a.workers, address=a.address, **level)
     print(f"{ds.spec.dataset_id}: {ds.total_episodes} episodes, {ds.total_steps} steps, "
           f"expert succeeded in {sum(succ)}/{len(succ)}")
     return 0
