@@ -421,11 +421,26 @@ def test_shipped_policy_crawls_to_the_goal(name):
         assert info["is_success"], (name, kick, info.get("failure"))
 
 
+def test_shipped_family_policy_reaches_the_test_tasks_its_evaluation_says():
+    """bc-EvaCrawl-v1 (behaviour cloning on the family, train/policies/README.md) loads by name and,
+    run again on the first `test` tasks, reaches exactly those its stored evaluation says it reached."""
+    from eva_gym.suites import evaluate
+    from train.policies import load_policy, path
+
+    stored = json.loads((path("bc-EvaCrawl-v1") / "evaluation_suite_test.json").read_text())["episodes"][:3]
+    assert [e["success"] for e in stored] == [True, False, False]
+    res = evaluate(load_policy("bc-EvaCrawl-v1"), "test", n=3, env_id="EvaCrawl-v1")
+    assert [e["success"] for e in res["episodes"]] == [e["success"] for e in stored]
+    assert res["episodes"][0]["final_position_error_m"] <= 0.03
+    assert abs(res["episodes"][0]["final_position_error_m"] - stored[0]["final_position_error_m"]) < 1e-3
+
+
 def test_evaluate_cli_runs_a_shipped_policy_by_name(tmp_path):
     from train.evaluate import main as evaluate_main
     from train.policies import names
 
-    assert evaluate_main([names()[0], "--episodes", "1", "--out", str(tmp_path)]) == 0
+    assert "ppo_bc-EvaHandrail-v0" in names()
+    assert evaluate_main(["ppo_bc-EvaHandrail-v0", "--episodes", "1", "--out", str(tmp_path)]) == 0
     s = json.loads((tmp_path / "evaluation.json").read_text())
     assert s["episodes"] == 1 and s["success_rate"] == 1.0
 
