@@ -24,7 +24,7 @@ Ray runs embedded by default (``ray.init()`` in this process, one trial per CPU 
 ``--cpus-per-trial 1``); ``--address`` joins a cluster. The results are collected into ``--out``
 (default ``results/rl/sweeps/NAME``), written whole when the sweep ends: ``sweep.json`` (the
 command, the grid, each trial's settings, metrics and run folder), ``table.md``, ``curves.png``
-(every trial's learning curve, per level) and ``trials/TRIAL/`` with each run's ``config.yml``,
+(every trial's learning curve, success and final error, per level) and ``trials/TRIAL/`` with each run's ``config.yml``,
 learning curve and evaluations. A trial that fails is reported there with its error (exit status
 1); the others are kept.
 """
@@ -352,26 +352,30 @@ def table_md(doc: dict) -> str:
 
 
 def _curves(path: Path, rows: list[dict], runs: Path, env_id: str) -> None:
-    """Every trial's learning curve (success against env steps), one panel per level, a colour per algorithm."""
+    """Every trial's learning curve, one column per level, a colour per algorithm: success (top)
+    and mean final position error (bottom, which still moves where success stays at 0)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     levels = list(dict.fromkeys(level_name(None if r["levels"] is None else tuple(r["levels"])) for r in rows))
-    fig, axes = plt.subplots(1, len(levels), figsize=(4.2 * len(levels), 3.2), squeeze=False)
+    fig, axes = plt.subplots(2, len(levels), figsize=(4.2 * len(levels), 5.6), squeeze=False, sharex="col")
     colours = {a: f"C{i}" for i, a in enumerate(dict.fromkeys(r["algo"] for r in rows))}
     for r in rows:
         ev = Path(r.get("run_dir") or runs / r["name"]) / "evaluations.json"
         if not ev.exists():
             continue
         pts = json.loads(ev.read_text())
-        ax = axes[0][levels.index(level_name(None if r["levels"] is None else tuple(r["levels"])))]
-        ax.plot([p["timesteps"] for p in pts], [p["success_rate"] for p in pts], "o-", ms=3, color=colours[r["algo"]],
-                alpha=0.8, label=f"{r['algo']} s{r['seed']}")
-    for lv, ax in zip(levels, axes[0]):
-        ax.set(title=f"{env_id}, level {lv}", xlabel="env steps", ylabel="success rate", ylim=(-0.05, 1.05))
-        ax.legend(fontsize=7)
+        col = levels.index(level_name(None if r["levels"] is None else tuple(r["levels"])))
+        steps = [p["timesteps"] for p in pts]
+        for row, key in enumerate(("success_rate", "final_position_error_m")):
+            axes[row][col].plot(steps, [p[key] for p in pts], "o-", ms=3, color=colours[r["algo"]], alpha=0.8,
+                                label=f"{r['algo']} s{r['seed']}")
+    for lv, top, bottom in zip(levels, axes[0], axes[1]):
+        top.set(title=f"{env_id}, level {lv}", ylabel="success rate", ylim=(-0.05, 1.05))
+        bottom.set(xlabel="env steps", ylabel="final position error (m)", ylim=(0, None))
+        top.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
