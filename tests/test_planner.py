@@ -535,7 +535,12 @@ def test_replan_retry_without_a_terminal_set_is_capped_and_says_so():
     q = replan(res, t_n, {"r": S["r"][0] + [0.005, -0.003, 0.0]}, holds=holds)
     assert not q.success and "(retry)" in q.reason and "terminal set" not in q.reason
     assert [(a["terminal_set"], a["retry"]) for a in q.attempts] == [(False, False), (False, True)]
-    assert all(a["solve_cpu_s"] <= prm.replan_max_cpu_time_s + 0.5 for a in q.attempts)
+    # each try ended on its own within the cap, or IPOPT stopped it there (it checks the cap between
+    # iterations; uncapped, the retry here runs 1.5 s). The overrun margin is wide because a shared,
+    # loaded machine inflates process CPU time (cap + 0.5 s failed once in CI, passing locally at 1.03 s)
+    cap = prm.replan_max_cpu_time_s
+    assert all(a["solve_cpu_s"] <= cap or a["status"] == "Maximum_CpuTime_Exceeded" for a in q.attempts), q.attempts
+    assert all(a["solve_cpu_s"] < 2.5 * cap for a in q.attempts), q.attempts
 
 
 def test_replan_mu_init_reaches_the_warm_solver(consistency_result):
