@@ -518,12 +518,13 @@ def test_replan_late_in_a_plan_ends_in_its_terminal_set(consistency_result):
 
 def test_replan_retry_without_a_terminal_set_is_capped_and_says_so():
     # With the terminal set off (all tolerances 0) the same late replan is infeasible: the warm
-    # try and the cold-barrier retry each fail within the replan's CPU cap, and the reason says
-    # which try it was. Nothing raises.
+    # try fails, the cold-barrier retry runs into the replan's CPU cap (uncapped it ends
+    # Infeasible_Problem_Detected after 55 iterations, 0.64 s here), and the reason says which try
+    # it was. Nothing raises.
     from baselines.planner.solve import plan_scenario, replan
 
     prm = PlannerParameters(replan_goal_tol_m=0.0, replan_goal_tol_rad=0.0, replan_rest_tol_mps=0.0,
-                            replan_rest_tol_Nms=0.0, replan_max_cpu_time_s=1.0)
+                            replan_rest_tol_Nms=0.0, replan_max_cpu_time_s=0.25)
     res = plan_scenario("consistency", prm)
     assert res.success, res.reason
     plan = res.plan
@@ -535,12 +536,15 @@ def test_replan_retry_without_a_terminal_set_is_capped_and_says_so():
     q = replan(res, t_n, {"r": S["r"][0] + [0.005, -0.003, 0.0]}, holds=holds)
     assert not q.success and "(retry)" in q.reason and "terminal set" not in q.reason
     assert [(a["terminal_set"], a["retry"]) for a in q.attempts] == [(False, False), (False, True)]
-    # each try ended on its own within the cap, or IPOPT stopped it there (it checks the cap between
-    # iterations; uncapped, the retry here runs 1.5 s). The overrun margin is wide because a shared,
-    # loaded machine inflates process CPU time (cap + 0.5 s failed once in CI, passing locally at 1.03 s)
+    # IPOPT stopped the retry at the cap, before the 55 iterations it takes uncapped (iteration
+    # counts do not depend on the machine; a machine more than 2.5x faster than this one would need
+    # a smaller cap). Wall time, loosely: the process's CPU time also counts casadi's OpenBLAS
+    # threads (1.24 s CPU in 0.76 s wall uncapped, 0.64 s of both with OPENBLAS_NUM_THREADS=1), which
+    # failed a CPU-time form of this check in CI.
     cap = prm.replan_max_cpu_time_s
-    assert all(a["solve_cpu_s"] <= cap or a["status"] == "Maximum_CpuTime_Exceeded" for a in q.attempts), q.attempts
-    assert all(a["solve_cpu_s"] < 2.5 * cap for a in q.attempts), q.attempts
+    retry = q.attempts[1]
+    assert retry["status"] == "Maximum_CpuTime_Exceeded" and retry["iterations"] < 55, q.attempts
+    assert all(a["solve_time_s"] < 4 * cap for a in q.attempts), q.attempts
 
 
 def test_replan_mu_init_reaches_the_warm_solver(consistency_result):
