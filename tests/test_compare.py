@@ -113,8 +113,9 @@ def test_compare_end_to_end_reduced(tmp_path):
     from train.compare.job import main
 
     out = tmp_path / "cmp"
-    rc = main(["--tasks", "EvaHandrail-v0", "--seeds", "0", "--timesteps", "sac=200", "ppo=200",
-               "--runs", str(tmp_path / "runs"), "--out", str(out)])
+    args = ["--tasks", "EvaHandrail-v0", "--seeds", "0", "--algos", "bc", "sac", "ppo", "--timesteps", "bc=1", "sac=200",
+            "ppo=200", "--workers", "0", "--runs", str(tmp_path / "runs"), "--out", str(out)]
+    rc = main(args)
     assert rc == 0
     text = (out / "report.md").read_text()
     for section in ("## Setup", "## Headline", "## Summary", "## Per seed", "## Grasp timelines", "## Torso paths",
@@ -124,7 +125,11 @@ def test_compare_end_to_end_reduced(tmp_path):
     assert (out / "timelines_EvaHandrail-v0.png").stat().st_size > 10_000
     assert (out / "paths_EvaHandrail-v0.png").stat().st_size > 10_000
     rows = json.loads((out / "metrics.json").read_text())["rows"]
-    assert sorted(r["policy"] for r in rows) == ["expert", "plan", "ppo", "sac"]
+    assert sorted(r["policy"] for r in rows) == ["bc", "expert", "plan", "ppo", "sac"]
+    # bc made its own demonstration (one episode's labels) and says so
+    bc = json.loads((out / "metrics.json").read_text())["facts"]["EvaHandrail-v0"]["agents"]["bc"]
+    assert bc["demo_episodes"] == 1 and bc["labels"] >= 400
+    assert f"BC: 1 DART demonstrations made in the run ({bc['labels']:,} labelled steps" in text
     expert = next(r for r in rows if r["policy"] == "expert")
     # the executed expert follows the plan's grasp sequence (results/expert: within 2 cm of each point)
     assert expert["iou_left"] > 0.7 and expert["iou_right"] > 0.7
@@ -132,18 +137,22 @@ def test_compare_end_to_end_reduced(tmp_path):
     # the report's table carries the run's numbers
     assert f"{1e3 * expert['final_position_error_m']:.1f}" in text
     # a second run reuses the finished agents
-    assert main(["--tasks", "EvaHandrail-v0", "--seeds", "0", "--timesteps", "sac=200", "ppo=200",
-                 "--runs", str(tmp_path / "runs"), "--out", str(out), "--overwrite"]) == 0
+    assert main(args + ["--overwrite"]) == 0
     assert "reused" in (out / "report.md").read_text()
+    facts = json.loads((out / "metrics.json").read_text())["facts"]["EvaHandrail-v0"]["agents"]
+    assert all(facts[a]["reused"] for a in ("bc", "sac", "ppo"))
     # ... but not one trained with other hyperparameters than today's YAML
     cfg_path = tmp_path / "runs" / "small" / "EvaHandrail-v0" / "ppo_s0" / "config.yml"
     cfg = yaml.safe_load(cfg_path.read_text())
     cfg["hyperparams"]["learning_rate"] = 0.5
     cfg_path.write_text(yaml.safe_dump(cfg))
-    assert main(["--tasks", "EvaHandrail-v0", "--seeds", "0", "--timesteps", "sac=200", "ppo=200",
-                 "--runs", str(tmp_path / "runs"), "--out", str(out), "--overwrite"]) == 0
+    bc_path = tmp_path / "runs" / "small" / "EvaHandrail-v0" / "bc_s0" / "config.yml"
+    cfg = yaml.safe_load(bc_path.read_text())
+    cfg["dagger"]["bc_epochs"] = 3
+    bc_path.write_text(yaml.safe_dump(cfg))
+    assert main(args + ["--overwrite"]) == 0
     facts = json.loads((out / "metrics.json").read_text())["facts"]["EvaHandrail-v0"]["agents"]
-    assert facts["sac"]["reused"] and not facts["ppo"]["reused"]
+    assert facts["sac"]["reused"] and not facts["ppo"]["reused"] and not facts["bc"]["reused"]
 
 
 def test_compare_rejects_bad_arguments(capsys):
@@ -161,6 +170,10 @@ def test_compare_quickstart_does_not_write_over_the_full_report():
     assert parse_args(["--budget", "full"]).out == Path("results/compare")
     assert parse_args([]).out == parse_args(["--budget", "small"]).out == Path("results/compare/small")
     assert parse_args(["--out", "x"]).out == Path("x")
+    # the quickstart trains the agent that crawls at its budget (bc) on the task it crawls on
+    assert parse_args([]).algos == ["bc"] and parse_args([]).tasks == ["EvaHandrail-v0"]
+    assert parse_args(["--budget", "full"]).algos == ["sac", "ppo"]
+    assert parse_args(["--budget", "full"]).tasks == ["EvaHandrail-v0", "EvaMultiHandrail-v0"]
 
 
 def test_compare_ppo_bc_needs_a_dataset_and_trains_from_it(tmp_path, monkeypatch, capsys):

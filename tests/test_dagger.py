@@ -33,6 +33,35 @@ def test_settings_are_checked_by_name():
         train_dagger("EvaReach-v0", "/nonexistent/run")
 
 
+def test_the_bc_preset_is_dagger_yml_with_bc_yml_on_top():
+    base, bc = resolve("EvaHandrail-v0"), resolve("EvaHandrail-v0", preset="bc")
+    table = yaml.safe_load(open("train/hyperparams/bc.yml"))["EvaHandrail-v0"]
+    assert bc.iterations == 0 and bc.demo_episodes == table["demo_episodes"] and bc.bc_epochs == table["bc_epochs"]
+    assert bc.demo_action_noise == base.demo_action_noise > 0  # DART, as dagger.yml says
+    assert resolve("EvaHandrail-v0", {"demo_episodes": 3}, preset="bc").demo_episodes == 3  # overrides last
+    assert resolve("EvaCrawl-v1", preset="bc").bc_release_weight == 10
+    with pytest.raises(ConfigError, match="preset: expected one of dagger, bc, got 'nope'"):
+        resolve("EvaHandrail-v0", preset="nope")
+    with pytest.raises(ConfigError, match="workers: expected an integer >= 0"):
+        train_dagger("EvaHandrail-v0", "/nonexistent/run", workers=-1)
+
+
+def test_parallel_demonstrations_are_the_episodes_made_here():
+    # iteration 0's episodes on a Ray worker are the ones this process makes, seed by seed
+    from baselines.expert.demos import make_env
+    from train.dagger import collect_demos
+
+    cfg = resolve("EvaHandrail-v0", preset="bc")
+    (par,) = collect_demos("EvaHandrail-v0", cfg, [5], 1)
+    env = make_env("EvaHandrail-v0", action_noise=cfg.demo_action_noise)
+    try:
+        here = collect_episode(env, EpisodeExpert("EvaHandrail-v0", env), 5, 1.0)
+    finally:
+        env.close()
+    assert par["steps"] == here["steps"] and par["success"] == here["success"]
+    assert np.array_equal(par["obs"], here["obs"]) and np.array_equal(par["labels"], here["labels"])
+
+
 def test_beta_schedule():
     cfg = resolve("EvaHandrail-v0", {"beta0": 0.4, "beta_decay": 0.5})
     assert [cfg.beta(i) for i in range(4)] == pytest.approx([1.0, 0.4, 0.2, 0.1])
@@ -96,6 +125,8 @@ def test_a_small_run_is_an_ordinary_ppo_run(tmp_path):
     (["--env", "EvaReach-v0"], "no entry for 'EvaReach-v0'"),
     (["--env", "EvaHandrail-v0", "--hyperparams", "beta0=2"], "beta0: expected a number"),
     (["--env", "EvaHandrail-v0", "--hyperparams", "nope=1"], "unknown setting"),
+    (["--env", "EvaHandrail-v0", "--preset", "nope"], "--preset: invalid choice"),
+    (["--env", "EvaHandrail-v0", "--workers", "-1"], "--workers"),
 ])
 def test_cli_refuses_bad_input(tmp_path, args, match):
     r = subprocess.run([sys.executable, "-m", "train.dagger", *args, "--out", str(tmp_path / "r")],
@@ -184,3 +215,19 @@ def test_a_task_the_planner_cannot_solve_is_refused_before_any_episode(tmp_path)
     with pytest.raises(ConfigError, match="planner cannot solve the task 'rails_under_the_torso'.*start.position"):
         train_dagger("EvaHandrail-v0", tmp_path / "run", progress=False, overrides={"env_kwargs": {"scenario": str(f)}})
     assert not (tmp_path / "run").exists()
+
+
+def test_behaviour_cloning_learns_to_crawl_within_a_ci_budget(tmp_path):
+    # Issue 22's CI-sized learning test on a crawl: 80 DART demonstrations made in the run (two Ray
+    # workers), cloned for 40 epochs (the bc preset otherwise: ~2 min on 2 cores), reach the goal
+    # of EvaHandrail-v0 (3 cm, 0.05 rad, at rest) from kicked starts the demonstrations never saw.
+    # Measured with these settings: 7/8 (seed 0) and 5/8 (seed 1); with 80 epochs 8, 5 and 4 of 8
+    # on seeds 0-2 (results/rl/bc_scaling/). A broken clone, or the 40 demonstrations of
+    # results/rl/bc_release/, gives 0-1 of 8.
+    out = train_dagger("EvaHandrail-v0", tmp_path / "bc", seed=0, progress=False, preset="bc", workers=2,
+                       overrides={"demo_episodes": 80, "bc_epochs": 40, "eval_episodes": 8})
+    rows = json.loads((out / "dagger.json").read_text())
+    assert rows[0]["episodes"] == 80 and rows[0]["labels"] > 30_000
+    ev = json.loads((out / "evaluations.json").read_text())[-1]
+    assert ev["success_rate"] >= 2 / 8, ev
+    assert ev["final_position_error_m"] <= 0.05, ev

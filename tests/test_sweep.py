@@ -43,6 +43,10 @@ def test_a_level_reaches_the_env_of_its_trial():
             env.close()
     # the YAML's other env settings are kept beside the level
     assert trial_overrides(spec, "ppo", (1,))["env_kwargs"].items() >= {"level": 1}.items()
+    # a bc trial runs train.dagger's bc preset (bc.yml on top of dagger.yml)
+    (bc,) = check(SweepSpec("EvaHandrail-v0", ["bc"], [0], [None]))
+    assert bc["name"].startswith("bc_s0") and bc["settings"]["iterations"] == 0
+    assert bc["settings"]["demo_episodes"] == yaml.safe_load(open("train/hyperparams/bc.yml"))["EvaHandrail-v0"]["demo_episodes"]
 
 
 @pytest.mark.parametrize("args, match", [

@@ -1,6 +1,7 @@
 """DAgger on SB3's policies: the planner's expert relabels the states the learner visits.
 
-    python -m train.dagger --env EvaHandrail-v0 [--out DIR] [--seed S] [--hyperparams key=value ...]
+    python -m train.dagger --env EvaHandrail-v0 [--preset dagger|bc] [--out DIR] [--seed S] [--workers W]
+                           [--hyperparams key=value ...]
 
 Iteration 0 rolls the expert out itself (with ``demo_action_noise``: DART) on ``demo_episodes``
 kicked starts, or reads a Minari dataset (``demos``), and behaviour-clones a PPO policy on it
@@ -22,6 +23,9 @@ labels, learner and takeover steps, how often the episodes reached the goal, BC 
 :func:`train.run.train` (``evaluations.json``, ``eval_curve.png``; x axis: env steps collected).
 
 Settings live in ``train/hyperparams/dagger.yml`` (per env id); :class:`DaggerConfig` checks them.
+``--preset bc`` is behaviour cloning alone on DART demonstrations made in the run, with
+``train/hyperparams/bc.yml``'s entry on top (the settings measured for it; on EvaHandrail-v0 160
+demonstrations reach the goal from 7-8 of 8 kicked starts, results/rl/bc_scaling/).
 Every episode's task is planned as the expert plans it (:func:`baselines.expert.rollout.plan_for`,
 cached per scenario): a fixed id's own, a ``scenario=`` of ``env_kwargs`` (any YAML file), or the
 crawl family's (``EvaCrawl-v0``/``v1``) drawn task; a task the planner cannot solve is skipped
@@ -140,13 +144,30 @@ class DaggerConfig:
         return 1.0 if iteration == 0 else float(self.beta0 * self.beta_decay ** (iteration - 1))
 
 
-def resolve(env_id: str, overrides: dict | None = None, path: Path | None = None) -> DaggerConfig:
-    """The DAgger settings of ``env_id``: the file's entry, then ``overrides``, checked."""
-    path = Path(path or resources.files("train") / "hyperparams" / "dagger.yml")
+PRESETS = {"dagger": (), "bc": ("bc.yml",)}
+"""``--preset``: the files read on top of ``train/hyperparams/dagger.yml``'s entry, in order.
+``bc``: behaviour cloning on DART demonstrations that the run makes itself (DAgger's iteration 0
+alone), with the settings measured for it (``bc.yml``: only what differs from DAgger's)."""
+
+
+def _entry(path: Path, env_id: str) -> dict:
     table = yaml.safe_load(path.read_text()) or {}
     if env_id not in table:
         raise ConfigError(f"{path.name}: no entry for {env_id!r}; entries: {', '.join(table)}")
-    entry = {**(table[env_id] or {}), **(overrides or {})}
+    return dict(table[env_id] or {})
+
+
+def resolve(env_id: str, overrides: dict | None = None, path: Path | None = None, preset: str = "dagger") -> DaggerConfig:
+    """The DAgger settings of ``env_id``: the file's entry, the ``preset``'s files' entries
+    (:data:`PRESETS`), then ``overrides``, checked."""
+    if preset not in PRESETS:
+        raise ConfigError(f"preset: expected one of {', '.join(PRESETS)}, got {preset!r}")
+    here = resources.files("train") / "hyperparams"
+    path = Path(path or here / "dagger.yml")
+    entry = _entry(path, env_id)
+    for name in PRESETS[preset]:
+        entry.update(_entry(Path(here / name), env_id))
+    entry.update(overrides or {})
     fields = dataclasses.fields(DaggerConfig)
     names = {f.name for f in fields}
     unknown = sorted(set(entry) - names)
@@ -229,6 +250,44 @@ def collect_episode(env, experts: EpisodeExpert, seed: int, beta: float, learner
             "success": bool(ep.success), "failure": ep.failure, "final_position_error_m": float(ep.final_position_error_m)}
 
 
+def demo_episode(env_id: str, seed: int, action_noise: float, env_kwargs: dict | None, expert: dict | None = None) -> dict:
+    """One of iteration 0's expert episodes in a fresh demo env (a Ray task of
+    :func:`collect_demos`): :func:`collect_episode`'s record with ``seed`` and ``ok`` (False: the
+    task has no plan)."""
+    from baselines.expert.demos import make_env
+
+    env = make_env(env_id, action_noise=action_noise, **(env_kwargs or {}))
+    try:
+        rec = collect_episode(env, EpisodeExpert(env_id, env, expert), seed, 1.0)
+    finally:
+        env.close()
+    return {"seed": int(seed), "ok": False, "success": False} if rec is None else {"seed": int(seed), "ok": True, **rec}
+
+
+def collect_demos(env_id: str, cfg: "DaggerConfig", seeds: list[int], workers: int, bar=None) -> list[dict | None]:
+    """Iteration 0's expert episodes (DART with ``cfg.demo_action_noise``) on ``workers`` Ray
+    workers (:func:`baselines.expert.labelling.run_tasks`; embedded Ray), in seed order: the same
+    records :func:`collect_episode` makes in this process (None: no plan). A worker's error is
+    raised here, naming the seed."""
+    import functools
+
+    from baselines.expert.labelling import run_tasks
+
+    got: dict[int, dict] = {}
+
+    def finish(rec: dict) -> None:
+        got[int(rec["seed"])] = rec
+        if bar is not None:
+            bar.update()
+
+    run_tasks(functools.partial(demo_episode, expert=dict(cfg.expert)), env_id, list(seeds), workers, None,
+              cfg.demo_action_noise, dict(cfg.env_kwargs), finish)
+    bad = [r for r in got.values() if r.get("failure_class") in ("error", "worker_died")]
+    if bad:
+        raise RuntimeError(f"dagger {env_id}: demonstration seed {bad[0]['seed']} failed: {bad[0]['reason']}")
+    return [got[s] if got[s]["ok"] else None for s in seeds]
+
+
 # ----------------------------------------------------------------------------- the loop
 def check_env(env_id: str) -> None:
     """ConfigError unless ``env_id`` is a task the planner's expert can label (a crawl id)."""
@@ -240,9 +299,14 @@ def check_env(env_id: str) -> None:
 
 
 def train_dagger(env_id: str, out: Path, seed: int = 0, overrides: dict | None = None, overwrite: bool = False,
-                 progress: bool = True) -> Path:
-    """Run DAgger (module docstring) into the run folder ``out``; returns it. Settings are checked
-    before anything is built; the folder is written whole or not at all (:func:`eva_gym.cli.atomic_dir`)."""
+                 progress: bool = True, preset: str = "dagger", workers: int = 0) -> Path:
+    """Run DAgger (module docstring) into the run folder ``out``; returns it. Settings (``preset``, then
+    ``overrides``: :func:`resolve`) are checked before anything is built; the folder is written whole
+    or not at all (:func:`eva_gym.cli.atomic_dir`). ``workers`` > 0: iteration 0's own expert
+    episodes run on that many Ray workers (:func:`collect_demos`; the same episodes, seed by seed),
+    0: in this process."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        raise ConfigError(f"workers: expected an integer >= 0, got {workers!r}")
     import gymnasium as gym
 
     import eva_gym  # noqa: F401
@@ -250,7 +314,7 @@ def train_dagger(env_id: str, out: Path, seed: int = 0, overrides: dict | None =
     from eva_gym.registration import CRAWL_IDS
 
     check_env(env_id)
-    cfg = resolve(env_id, overrides)
+    cfg = resolve(env_id, overrides, preset=preset)
     from train.from_demos import load_transitions
 
     probe = gym.make(env_id, **cfg.env_kwargs)
@@ -270,11 +334,12 @@ def train_dagger(env_id: str, out: Path, seed: int = 0, overrides: dict | None =
             raise ConfigError(f"dagger demos {ds!r}: observations of size {datasets[-1].obs.shape[1]}, {env_id} has {want}")
     out = Path(out)
     with atomic_dir(out, overwrite) as tmp:
-        _dagger_into(tmp, out.name, env_id, cfg, seed, progress, datasets)
+        _dagger_into(tmp, out.name, env_id, cfg, seed, progress, datasets, workers)
     return out
 
 
-def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int, show: bool, datasets: list) -> None:
+def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int, show: bool, datasets: list,
+                 workers: int = 0) -> None:
     """The run of :func:`train_dagger` into ``out``; ``datasets``: the Transitions of ``cfg.demos``."""
     import torch
     from stable_baselines3 import PPO
@@ -336,11 +401,17 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
                     row["labels"] += len(tr)
                 row["datasets"] = cfg.demo_ids()
                 n = 0
-            for _ in range(n):
-                rec = collect_episode(e, EpisodeExpert(env_id, e, cfg.expert), next_seed, beta, None if it == 0 else learner, rng,
-                                      cfg.takeover_drift_m, cfg.takeover_grasp)
+            parallel = it == 0 and workers > 0 and n > 0
+            if parallel:  # the expert alone: the same episodes, seed by seed, on Ray workers
+                done = collect_demos(env_id, cfg, list(range(next_seed, next_seed + n)), workers, bar)
+            for k in range(n):
+                if parallel:
+                    rec = done[k]
+                else:
+                    rec = collect_episode(e, EpisodeExpert(env_id, e, cfg.expert), next_seed, beta,
+                                          None if it == 0 else learner, rng, cfg.takeover_drift_m, cfg.takeover_grasp)
+                    bar.update()
                 next_seed += 1
-                bar.update()
                 if rec is None:
                     row["skipped"] += 1
                     continue
@@ -403,8 +474,13 @@ def parse_args(argv=None):
     p.add_argument("--seed", type=cli.integer(0), default=0)
     p.add_argument("--out", default=None, help="run folder (default: runs/dagger_{env}_s{seed})")
     p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
+    p.add_argument("--preset", choices=list(PRESETS), default="dagger",
+                   help="dagger: train/hyperparams/dagger.yml; bc: behaviour cloning alone on DART demonstrations "
+                        "made in the run, dagger.yml's entry with train/hyperparams/bc.yml's on top")
     p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
-                   help="override train/hyperparams/dagger.yml (e.g. iterations=6 beta0=0.3)")
+                   help="override the preset's settings (e.g. iterations=6 beta0=0.3)")
+    p.add_argument("--workers", type=cli.integer(0), default=0,
+                   help="iteration 0's own expert episodes on this many Ray workers (embedded Ray; 0: in this process)")
     p.add_argument("--no-progress", "--quiet", action="store_true", help="no progress bar")
     return p.parse_args(argv)
 
@@ -413,10 +489,11 @@ def parse_args(argv=None):
 def main(argv=None) -> int:
     a = parse_args(argv)
     overrides = dict(parse_override(h) for h in a.hyperparams)
-    resolve(a.env, overrides)  # refuse a bad setting before anything is built
-    out = Path(a.out or f"runs/dagger_{a.env}_s{a.seed}")
+    resolve(a.env, overrides, preset=a.preset)  # refuse a bad setting before anything is built
+    out = Path(a.out or f"runs/{a.preset}_{a.env}_s{a.seed}")
     cli.refuse_existing(out, a.overwrite)
-    train_dagger(a.env, out, a.seed, overrides, a.overwrite, progress=not a.no_progress)
+    train_dagger(a.env, out, a.seed, overrides, a.overwrite, progress=not a.no_progress, preset=a.preset,
+                 workers=a.workers)
     rows = json.loads((out / "dagger.json").read_text())
     ev = out / "evaluations.json"
     last = json.loads(ev.read_text())[-1] if ev.exists() else None

@@ -1,6 +1,6 @@
 """Sweeps on Ray Tune: algorithms x seeds x levels, each trial one `python -m train` (or `train.dagger`) run.
 
-    python -m train.sweep --env ID [--algos ppo sac dagger] [--seeds 0 1 2] [--levels 0 1 2 0,1,2]
+    python -m train.sweep --env ID [--algos ppo sac dagger bc] [--seeds 0 1 2] [--levels 0 1 2 0,1,2]
                           [--timesteps N] [--hyperparams [ALGO.]KEY=VALUE ...] [--demos DATASET]
                           [--eval-episodes K] [--eval-freq N] [--suite NAME|FILE] [--tasks N] [--name NAME] [--out DIR]
                           [--runs DIR] [--address ADDR] [--cpus-per-trial C] [--overwrite] [--quiet]
@@ -11,7 +11,8 @@ uniformly per reset (``gymnasium.make("EvaCrawl-v0", level=[0, 1])``); levels ex
 family (``EvaCrawl-v0``, ``EvaCrawl-v1``) only. Each trial is an ordinary run folder, under
 ``--runs`` (default ``runs/sweeps/NAME/TRIAL``), trained by :func:`train.run.train` (``ppo``,
 ``sac``: hyperparameters from train/hyperparams/{algo}.yml, ``--demos`` for behaviour cloning or
-SAC's demonstration buffer) or by :func:`train.dagger.train_dagger` (``dagger``: dagger.yml), and
+SAC's demonstration buffer) or by :func:`train.dagger.train_dagger` (``dagger``: dagger.yml; ``bc``: its ``bc`` preset, behaviour
+cloning on DART demonstrations made in the trial), and
 scored by its own evaluation (the last row of its learning curve) and, with ``--suite``, on a task
 suite (:func:`train.run.evaluate_run_on_suite`, per level and failure class).
 
@@ -43,8 +44,9 @@ from eva_gym import cli
 from train.config import ALGORITHMS, ConfigError, parse_override
 
 PROG = "python -m train.sweep"
-METHODS = (*ALGORITHMS, "dagger")
-"""What a trial can train: the algorithms of ``python -m train`` and ``python -m train.dagger``."""
+METHODS = (*ALGORITHMS, "dagger", "bc")
+"""What a trial can train: the algorithms of ``python -m train``, and ``python -m train.dagger``'s
+presets (``dagger``; ``bc``: behaviour cloning on DART demonstrations made in the trial)."""
 COPIED = ("config.yml", "evaluations.json", "evaluations.csv", "eval_curve.png", "dagger.json", "bc_losses.json")
 """Files of a trial's run folder copied into the results (model.zip stays in the run folder)."""
 
@@ -138,11 +140,11 @@ def trial_overrides(spec: SweepSpec, algo: str, levels: tuple[int, ...] | None) 
 
 def _resolved(spec: SweepSpec, algo: str, overrides: dict) -> dict:
     """The settings a trial of ``algo`` runs with (checked; ConfigError names a bad one)."""
-    if algo == "dagger":
+    if algo in ("dagger", "bc"):
         from train.dagger import check_env, resolve as resolve_dagger
 
         check_env(spec.env_id)
-        return asdict(resolve_dagger(spec.env_id, overrides))
+        return asdict(resolve_dagger(spec.env_id, overrides, preset=algo))
     from train.config import resolve
 
     return resolve(algo, spec.env_id, overrides, demos=bool(spec.demos))
@@ -200,10 +202,11 @@ def run_trial(trial: dict, fixed: dict) -> dict:
 
     run_dir = Path(fixed["runs"]) / trial["name"]
     t0 = time.perf_counter()
-    if trial["algo"] == "dagger":
+    if trial["algo"] in ("dagger", "bc"):
         from train.dagger import train_dagger
 
-        train_dagger(fixed["env_id"], run_dir, trial["seed"], trial["overrides"], overwrite=True, progress=False)
+        train_dagger(fixed["env_id"], run_dir, trial["seed"], trial["overrides"], overwrite=True, progress=False,
+                     preset=trial["algo"])
     else:
         train(RunSpec(trial["algo"], fixed["env_id"], fixed["timesteps"], trial["seed"], run_dir, fixed["demos"],
                       trial["overrides"], eval_freq=fixed["eval_freq"], eval_episodes=fixed["eval_episodes"], progress_bar=False, overwrite=True))

@@ -182,7 +182,7 @@ def run(env_id: str, seeds: list[int], stage: Path, *, workers: int = 1, address
             for s in todo:
                 finish(_guarded(label_fn, env_id, s, action_noise, env_kwargs))
         elif todo:
-            _run_ray(label_fn, env_id, todo, workers, address, action_noise, env_kwargs, finish)
+            run_tasks(label_fn, env_id, todo, workers, address, action_noise, env_kwargs, finish)
     finally:
         bar.close()
     recs = [_load_episode(p) for p in sorted((stage / "episodes").glob("seed_*.npz"))] if (stage / "episodes").exists() else []
@@ -200,7 +200,11 @@ def _guarded(label_fn, env_id, seed, action_noise, env_kwargs) -> dict:
                 "reason": f"{type(e).__name__}: {e}\n{traceback.format_exc(limit=5)}"}
 
 
-def _run_ray(label_fn, env_id, seeds, workers, address, action_noise, env_kwargs, finish) -> None:
+def run_tasks(label_fn, env_id, seeds, workers, address, action_noise, env_kwargs, finish) -> None:
+    """``label_fn(env_id, seed, action_noise, env_kwargs)`` for every seed as a Ray task on
+    ``workers`` CPUs (embedded Ray unless ``address``; a Ray already started is used as it is),
+    ``finish(record)`` on each as it ends; an exception or a dead worker is a failure record, never
+    raised (:func:`_guarded`). Also :func:`train.dagger.train_dagger`'s parallel demonstrations."""
     import ray
 
     started = not ray.is_initialized()

@@ -99,8 +99,9 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Add N(0, sigma^2) to the continuous action entries (normalized units), clip to [-1, 1].
 
     The noise is drawn from a generator seeded at every reset from the env's seeded
-    ``np_random``, so a reset seed fixes the episode. The grasp commands (indices 3 and 7 in
-    ``hand_target`` mode, 14 and 15 in ``joint_torque``) are never perturbed.
+    ``np_random``, so a reset seed fixes the episode. The grasp commands (the env's
+    ``grasp_action_indices``: 3 and 7 in ``hand_target`` mode, 14 and 15 in ``joint_torque``) are
+    never perturbed.
     """
 
     def __init__(self, env, sigma: float = 0.03):
@@ -110,9 +111,8 @@ class ActionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.sigma = float(sigma)
         u = env.unwrapped
         n = env.action_space.shape[0]
-        grasp = (3, 7) if u.control_mode == "hand_target" else (n - 2, n - 1)
         self._mask = np.ones(n, bool)
-        self._mask[list(grasp)] = False
+        self._mask[list(u.grasp_action_indices)] = False
         self._rng = np.random.default_rng(0)
 
     def reset(self, **kw):

@@ -1,13 +1,13 @@
 """The main job: learned and planned grasp sequences on the same tasks and seeds, and the report.
 
-    python -m train.compare [--budget small|full] [--tasks ID ...] [--seeds 0 1 2] [--algos sac ppo [ppo_bc]]
-                            [--demos ID=DATASET ...] [--timesteps ALGO=N ...] [--train-seed 0]
+    python -m train.compare [--budget small|full] [--tasks ID ...] [--seeds 0 1 2] [--algos bc sac ppo [ppo_bc]]
+                            [--demos ID=DATASET ...] [--timesteps ALGO=N ...] [--train-seed 0] [--workers W]
                             [--runs runs/compare] [--out DIR] [--overwrite] [--quiet]
 
 Per task: the plan (solved in this run, :func:`baselines.expert.rollout.solved_plan`), the executed expert
 (:class:`baselines.expert.PlanExpert` with :func:`baselines.expert.rollout.expert_params`, one set for
 every task), and per
-algorithm one agent trained with ``train.run.train`` in ``RUNS/<budget>/<task>/<algo>_s<train_seed>``
+algorithm one agent trained in ``RUNS/<budget>/<task>/<algo>_s<train_seed>``
 (a finished run there with the same steps, dataset and today's hyperparameters,
 :func:`train.run.is_finished_run`, is loaded, not retrained). Expert and agents
 are evaluated on the same reset seeds with the same start perturbation
@@ -19,21 +19,29 @@ unless ``--overwrite``, and is replaced (those files only; other folders in ``OU
 the new one is complete. A progress bar counts the stages (plan, each agent, each evaluated
 episode, figures) on a terminal; ``--quiet``: none.
 
-``ppo_bc`` (opt-in): PPO behaviour-cloned on a task's Minari dataset first, then fine-tuned
-(``train/hyperparams/demos.yml``); ``--demos`` names the dataset per task (default
-``EvaHandrail-v0=eva/handrail-dart-v0``, made by ``python -m baselines.expert.demos --env EvaHandrail-v0
---episodes 250 --action-noise 0.03 --out eva/handrail-dart-v0``); a task without one is refused
-before anything runs.
+The agents:
 
-Budgets: ``small`` trains SAC for 8,000 and PPO (and PPO+BC) for 40,000 env steps (minutes on 2 cores: a smoke
-test of the pipeline, not a trained agent); ``full`` uses each algorithm's ``n_timesteps`` from
-train/hyperparams (the benchmark budgets).
+- ``bc`` (the small budget's default): behaviour cloning on DART demonstrations that the run makes
+  itself (:func:`train.dagger.train_dagger` with the ``bc`` preset, train/hyperparams/bc.yml: the
+  expert executed with action noise, its clean actions cloned into a PPO policy). Its budget is
+  its demonstration episodes (``--timesteps bc=N``: N), collected on ``--workers`` Ray workers.
+- ``sac``, ``ppo`` (the full budget's default): ``train.run.train`` from scratch.
+- ``ppo_bc`` (opt-in): PPO behaviour-cloned on a task's Minari dataset first, then fine-tuned
+  (``train/hyperparams/demos.yml``); ``--demos`` names the dataset per task (default
+  ``EvaHandrail-v0=eva/handrail-dart-v0``, made by ``python -m baselines.expert.demos --env EvaHandrail-v0
+  --episodes 250 --action-noise 0.03 --out eva/handrail-dart-v0``); a task without one is refused
+  before anything runs.
+
+Budgets: ``small`` trains bc (and, when asked, SAC for 8,000 and PPO or PPO+BC for 40,000 env
+steps: a smoke test of their pipeline, they do not crawl); ``full`` uses each algorithm's
+``n_timesteps`` from train/hyperparams (the benchmark budgets) and bc.yml's demonstrations.
 """
 from __future__ import annotations
 
 import argparse
 import csv
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -50,14 +58,24 @@ from .report import draw_paths, draw_timelines, shown, write_report
 
 PROG = "python -m train.compare"
 
-AGENT_ALGORITHMS = {"sac": "sac", "ppo": "ppo", "ppo_bc": "ppo"}
-"""--algos: agent name -> the algorithm it trains (ppo_bc: PPO from demonstrations); the tasks
-(--tasks) are the crawl ids of one built-in scenario each, :data:`eva_gym.registration.ENV_SCENARIOS`."""
+AGENT_ALGORITHMS = {"bc": "ppo", "sac": "sac", "ppo": "ppo", "ppo_bc": "ppo"}
+"""--algos: agent name -> the algorithm of its policy (bc: a PPO policy behaviour-cloned on DART
+demonstrations the run makes, :func:`train.dagger.train_dagger`'s ``bc`` preset; ppo_bc: PPO from
+a demonstration dataset); the tasks (--tasks) are the crawl ids of one built-in scenario each,
+:data:`eva_gym.registration.ENV_SCENARIOS`."""
+DEFAULT_ALGOS = {"small": ["bc"], "full": ["sac", "ppo"]}
+"""--algos default per budget: the small budget trains the agent that crawls within it (bc), the
+full one the RL agents of the committed report."""
+DEFAULT_TASKS = {"small": ["EvaHandrail-v0"], "full": list(ENV_SCENARIOS)}
+"""--tasks default per budget. The small budget's is the task its bc crawls on: on
+EvaMultiHandrail-v0, bc.yml's 160 demonstrations cloned on two seeds reached 0 of 8 kicked starts
+each (mean final errors 7 and 15 cm; results/rl/bc_scaling/), and the quickstart has 10 minutes."""
 
 DEFAULT_DEMOS = {"EvaHandrail-v0": "eva/handrail-dart-v0"}
 """--demos default: the dataset ppo_bc learns from per task."""
 SMALL_STEPS = {"sac": 8_000, "ppo": 40_000, "ppo_bc": 40_000}
-"""--budget small: env steps per agent."""
+"""--budget small: env steps per agent (bc's budget, both budgets: its demonstration episodes,
+``demo_episodes`` of train/hyperparams/bc.yml; ``--timesteps bc=N``: N episodes)."""
 DEFAULT_OUT = {"full": Path("results/compare"), "small": Path("results/compare/small")}
 """--out default per budget: the committed report is the full run's; a quickstart (small) run
 writes beside it instead of over it."""
@@ -85,9 +103,13 @@ def parse_steps(items: list[str], algos: list[str]) -> dict:
 
 
 def agent_steps(algo: str, env_id: str, budget: str, overrides: dict) -> int:
-    """Env steps for one agent under a budget."""
+    """Env steps for one agent under a budget (bc: demonstration episodes)."""
     if algo in overrides:
         return overrides[algo]
+    if algo == "bc":
+        from train.dagger import resolve as resolve_bc
+
+        return resolve_bc(env_id, preset="bc").demo_episodes
     if budget == "small":
         return SMALL_STEPS[algo]
     from train.config import resolve
@@ -107,14 +129,43 @@ def run_length(algo: str, env_id: str, steps: int) -> int:
     return -(-steps // rollout) * rollout
 
 
-def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path, demos: str | None = None) -> dict:
-    """Train the agent (from ``demos`` for ppo_bc), or reuse a finished run with the same steps,
-    dataset and hyperparameters (today's train/hyperparams); returns its facts and policy."""
+def _bc_agent(env_id: str, episodes: int, seed: int, run_dir: Path, workers: int) -> tuple[bool, dict]:
+    """bc: reuse the run in ``run_dir`` if it was made with today's bc settings and ``episodes``
+    demonstrations, else clone one there (:func:`train.dagger.train_dagger`, preset ``bc``, its
+    demonstrations on ``workers`` Ray workers); (reused, extra facts)."""
+    import dataclasses
+
+    import yaml
+
+    from train.dagger import resolve as resolve_bc, train_dagger
+
+    over = {"demo_episodes": episodes, "eval_episodes": 0}  # this job evaluates it itself
+    want = dataclasses.asdict(resolve_bc(env_id, over, preset="bc"))
+    cfg_path = run_dir / "config.yml"
+    done = yaml.safe_load(cfg_path.read_text()) if cfg_path.exists() else {}
+    reused = bool(done) and done.get("method") == "dagger" and done.get("env_id") == env_id \
+        and done.get("seed") == seed and done.get("dagger") == want
+    if not reused:
+        train_dagger(env_id, run_dir, seed, over, overwrite=True, progress=False, preset="bc", workers=workers)
+    rows = json.loads((run_dir / "dagger.json").read_text())
+    return reused, {"demo_episodes": episodes, "labels": int(sum(r["labels"] for r in rows)),
+                    "demo_success": int(rows[0]["success"])}
+
+
+def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path, demos: str | None = None,
+              workers: int = 0) -> dict:
+    """Train the agent (from ``demos`` for ppo_bc; bc: from its own demonstrations, ``steps`` episodes
+    of them on ``workers`` Ray workers), or reuse a finished run with the same steps, dataset and
+    hyperparameters (today's train/hyperparams); returns its facts and policy."""
     from train.policy_eval import sb3_policy
     from train.run import RunSpec, is_finished_run, load_run, train
 
-    reused = is_finished_run(run_dir, AGENT_ALGORITHMS[algo], env_id, steps, demos)
-    if not reused:
+    extra = {}
+    if algo == "bc":
+        reused, extra = _bc_agent(env_id, steps, seed, run_dir, workers)
+    else:
+        reused = is_finished_run(run_dir, AGENT_ALGORITHMS[algo], env_id, steps, demos)
+    if not reused and algo != "bc":
         small = steps <= 50_000
         # periodic evaluation is the learning curve; a small run only needs its start and end points
         # (the run's real end: an eval_freq of `steps` evaluated PPO every `steps` inside its whole
@@ -125,7 +176,7 @@ def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path, demo
     model, vecnorm, cfg = load_run(run_dir)
     act = sb3_policy(model, vecnorm)
     return {"algo": algo, "steps": steps, "seed": seed, "run": str(run_dir), "reused": bool(reused), "demos": demos,
-            "train_wall_time_s": float(cfg["wall_time_s"]), "policy": lambda obs, info: act(obs)}
+            "train_wall_time_s": float(cfg["wall_time_s"]), **extra, "policy": lambda obs, info: act(obs)}
 
 
 def _derived(row: dict) -> dict:
@@ -145,9 +196,10 @@ def task_stages(algos: list[str], seeds: list[int]) -> int:
 
 
 def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, steps_over: dict, train_seed: int,
-                  runs: Path, demos: dict | None = None, bar=None) -> dict:
+                  runs: Path, demos: dict | None = None, bar=None, workers: int = 0) -> dict:
     """Plan, expert and agents on one task: metric rows, sequences and paths per policy and seed
-    (``bar``: a progress bar, advanced once per stage, see :func:`task_stages`)."""
+    (``bar``: a progress bar, advanced once per stage, see :func:`task_stages`; ``workers``: Ray
+    workers for bc's demonstrations, 0: in this process)."""
     import gymnasium as gym
 
     import eva_gym  # noqa: F401
@@ -171,9 +223,10 @@ def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, 
     agents = {}
     for algo in algos:
         steps = agent_steps(algo, env_id, budget, steps_over)
-        with stage(bar, f"{env_id}: {shown(algo)} ({steps:,} steps; trained unless a finished run is there)"):
+        what = f"{steps:,} DART demonstrations" if algo == "bc" else f"{steps:,} steps"
+        with stage(bar, f"{env_id}: {shown(algo)} ({what}; trained unless a finished run is there)"):
             agents[algo] = get_agent(algo, env_id, steps, train_seed, runs / budget / env_id / f"{algo}_s{train_seed}",
-                                     (demos or {}).get(env_id) if algo == "ppo_bc" else None)
+                                     (demos or {}).get(env_id) if algo == "ppo_bc" else None, workers)
 
     env = StartKick(gym.make(env_id), **KICK)
     eval_wall = {}
@@ -231,9 +284,11 @@ def parse_args(argv=None) -> argparse.Namespace:
     """The command line, with ``--out`` defaulting per budget (DEFAULT_OUT)."""
     p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--budget", choices=("small", "full"), default="small")
-    p.add_argument("--tasks", nargs="*", default=list(ENV_SCENARIOS), help=f"task ids, of {list(ENV_SCENARIOS)}")
+    p.add_argument("--tasks", nargs="*", default=None,
+                   help=f"task ids, of {list(ENV_SCENARIOS)} (default: {DEFAULT_TASKS['small']} for --budget small, all for full)")
     p.add_argument("--seeds", nargs="*", type=cli.integer(0), default=[0, 1, 2], help="evaluation reset seeds")
-    p.add_argument("--algos", nargs="*", default=["sac", "ppo"], choices=list(AGENT_ALGORITHMS))
+    p.add_argument("--algos", nargs="*", default=None, choices=list(AGENT_ALGORITHMS),
+                   help=f"agents (default: {DEFAULT_ALGOS['small']} for --budget small, {DEFAULT_ALGOS['full']} for full)")
     p.add_argument("--demos", nargs="*", default=[], metavar="ID=DATASET",
                    help=f"ppo_bc's Minari dataset per task (default {DEFAULT_DEMOS})")
     p.add_argument("--timesteps", nargs="*", default=[], metavar="ALGO=N", help="override the budget's steps per agent")
@@ -242,10 +297,16 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=None,
                    help=f"report folder (default: {DEFAULT_OUT['full']} for --budget full, {DEFAULT_OUT['small']} for small)")
     p.add_argument("--overwrite", action="store_true", help="replace an earlier report in --out")
+    p.add_argument("--workers", type=cli.integer(0), default=min(os.cpu_count() or 1, 8),
+                   help="Ray workers (embedded Ray) for bc's demonstrations; 0 or 1: in this process (default: the CPUs, at most 8)")
     p.add_argument("--quiet", action="store_true", help="no progress bar nor per-task lines")
     args = p.parse_args(argv)
     if args.out is None:
         args.out = DEFAULT_OUT[args.budget]
+    if args.algos is None:
+        args.algos = list(DEFAULT_ALGOS[args.budget])
+    if args.tasks is None:
+        args.tasks = list(DEFAULT_TASKS[args.budget])
     return args
 
 
@@ -281,7 +342,7 @@ def main(argv=None) -> int:
             if not args.quiet:
                 bar.write(f"[compare] {env_id}")
             res = evaluate_task(env_id, args.seeds, args.algos, args.budget, steps_over, args.train_seed, args.runs,
-                                demos, bar)
+                                demos, bar, args.workers if args.workers > 1 else 0)
             with stage(bar, f"{env_id}: figures"):
                 draw_timelines(env_id, res, args.seeds[0], policies, out)
                 draw_paths(env_id, res, args.seeds, policies, out)

@@ -10,7 +10,7 @@ import numpy as np
 
 from eva_gym.scenario import HANDS
 
-AGENT_NAMES = {"sac": "SAC", "ppo": "PPO", "ppo_bc": "PPO+BC"}
+AGENT_NAMES = {"bc": "BC", "sac": "SAC", "ppo": "PPO", "ppo_bc": "PPO+BC"}
 """How the report's text, tables and figures name each agent (metrics rows keep the --algos key)."""
 
 
@@ -19,11 +19,13 @@ def shown(policy: str) -> str:
     return AGENT_NAMES.get(policy, policy)
 
 
-BUDGET_NOTE = {"small": "a smoke test of the pipeline, not trained agents",
+BUDGET_NOTE = {"small": "BC on DART demonstrations made in the run (train/hyperparams/bc.yml); SAC and PPO, when "
+                        "asked for, at 8,000 and 40,000 env steps: a smoke test of their pipeline, not agents that crawl",
                "full": "each algorithm's `n_timesteps` in train/hyperparams, the benchmark budgets, chosen as "
                        "about equal training wall time per algorithm (the comment in sac.yml)"}
 """What each budget means, for the report's setup (--timesteps overrides show in the command and the steps)."""
-POLICY_COLORS = {"plan": "k", "expert": "tab:blue", "sac": "tab:orange", "ppo": "tab:green", "ppo_bc": "tab:purple"}
+POLICY_COLORS = {"plan": "k", "expert": "tab:blue", "bc": "tab:red", "sac": "tab:orange", "ppo": "tab:green",
+                 "ppo_bc": "tab:purple"}
 SUMMARY_COLS = [("env success", "success", "rate"), ("at goal at end", "at_goal", "rate"),
                 ("time to goal (s)", "time_to_goal_s", ".2f"), ("final error (mm)", "final_position_error_mm", ".1f"),
                 ("final yaw error (rad)", "final_yaw_error_rad", ".3f"), ("grasps L/R", ("grasps_left", "grasps_right"), ".1f"),
@@ -168,6 +170,14 @@ def per_seed_table(rows: list[dict]) -> list[str]:
     return lines
 
 
+def budget_text(agent: dict) -> str:
+    """An agent's training budget in words: env steps, or bc's demonstrations."""
+    if "demo_episodes" in agent:
+        return (f"{agent['demo_episodes']:,} DART demonstrations made in the run ({agent['labels']:,} labelled steps; "
+                f"the noisy expert's env success in {agent['demo_success']} of them)")
+    return f"{agent['steps']:,} env steps"
+
+
 def headline(results: dict, algos: list[str]) -> list[str]:
     """Three sentences from the run's numbers (means over seeds)."""
     out = []
@@ -180,7 +190,7 @@ def headline(results: dict, algos: list[str]) -> list[str]:
         fails = lambda p: sorted({r["failure"] for r in by[p] if r["failure"]})  # noqa: E731
         res_of = lambda p: (f"{succ(p, 'at_goal')}/{n} ({succ(p)}/{n}; {_fmt(_mean(by[p], 'final_position_error_mm'), '.0f')} mm"  # noqa: E731
                             + (f"; failures: {', '.join(fails(p))}" if fails(p) else "") + ")")
-        steps = ", ".join(f"{shown(a)} {res['facts']['agents'][a]['steps']:,} steps" for a in algos)
+        steps = ", ".join(f"{shown(a)} {budget_text(res['facts']['agents'][a])}" for a in algos)
         parts1.append(f"on {env_id} the executed expert ended within 3 cm and 0.05 rad of the goal on {res_of('expert')}, "
                       + ", ".join(f"{shown(a)} on {res_of(a)}" for a in algos) + f" after {steps}")
         iou = lambda p: 0.5 * (_mean(by[p], "iou_left") + _mean(by[p], "iou_right"))  # noqa: E731
@@ -244,7 +254,7 @@ def write_report(out: Path, results: dict, seeds: list[int], algos: list[str], b
                  "solved in this run"
                  f" ({f['plan_wall_s']:.1f} s).")
         for a, ag in f["agents"].items():
-            L.append(f"  - {shown(a)}: {ag['steps']:,} env steps, train seed {ag['seed']}, `{ag['run']}` "
+            L.append(f"  - {shown(a)}: {budget_text(ag)}, train seed {ag['seed']}, `{ag['run']}` "
                      + "(" + (f"behaviour-cloned on `{ag['demos']}` first; " if ag.get("demos") else "")
                      + f"{'reused' if ag['reused'] else 'trained in this run'}; training wall time {ag['train_wall_time_s']:.0f} s).")
     L += ["", "## Headline", "", *headline(results, algos), "", "## Summary (means over seeds)", ""]

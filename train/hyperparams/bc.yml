@@ -1,0 +1,26 @@
+# Behaviour cloning alone on DART demonstrations made in the run: `python -m train.dagger --env ID
+# --preset bc` (train/dagger.py reads dagger.yml's entry, then this one on top; `--hyperparams`
+# overrides both). Only what differs from dagger.yml is here.
+#
+# EvaHandrail-v0, measured (results/rl/bc_scaling/README.md; 4 initialization seeds, 8 kicked
+# evaluation starts each, 80 epochs, cosine rate, 256x256 policy): 40 demonstrations reached the
+# goal from 1, 1, 8 and 1 of 8 starts, 80 from 8, 8, 1 and 4, 160 from 8, 8, 7 and 8. On 2 cores
+# the 160 episodes take ~3 min and the clone ~1.5 min.
+EvaHandrail-v0: &handrail
+  demo_episodes: 160
+  iterations: 0
+  bc_epochs: 80
+  bc_lr_schedule: cosine
+  policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[64, 64]), log_std_init=-0.5)"
+EvaMultiHandrail-v0:
+  <<: *handrail
+# The family: the settings of the shipped bc-EvaCrawl-v1 (train/policies; 400 level-0 tasks there
+# came from two Minari datasets, results/rl/bc_release/): 4/10 level-0 `test` tasks, 0/10 on
+# levels 1 and 2. Its release weight is what makes the family clone leave its start grips.
+EvaCrawl-v1: &crawl
+  <<: *handrail
+  demo_episodes: 400
+  bc_epochs: 40
+  bc_release_weight: 10
+EvaCrawl-v0:
+  <<: *crawl
