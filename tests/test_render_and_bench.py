@@ -58,3 +58,21 @@ def test_tracker_benchmark_runs_the_envs_call():
     from benchmarks.control import _tracker_us
 
     assert 1.0 < _tracker_us("eq37", 20) < 1e4
+
+
+def test_policy_benchmark_reads_the_shipped_suite_evaluations():
+    """benchmarks.policies: test_success_rate / ood_success_rate are the stored evaluations' numbers."""
+    import json
+
+    from benchmarks.policies import run
+    from train.policies import SHIPPED_DIR
+
+    fig = run()
+    for suite in ("test", "ood"):
+        ev = json.loads((SHIPPED_DIR / "bc-EvaCrawl-v1" / f"evaluation_suite_{suite}.json").read_text())
+        rates = fig[f"{suite}_success_rate"]
+        assert rates["bc-EvaCrawl-v1/all"] == ev["success_rate"]["all"]
+        assert rates["bc-EvaCrawl-v1/tasks"] == len(ev["episodes"])
+        assert rates["best"] == "bc-EvaCrawl-v1"
+    assert fig["test_success_rate"]["bc-EvaCrawl-v1/level 0"] == 0.4  # train/policies/README.md's 4/10
+    assert fig["ood_success_rate"]["bc-EvaCrawl-v1/tasks"] == 38

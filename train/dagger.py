@@ -250,17 +250,22 @@ def collect_episode(env, experts: EpisodeExpert, seed: int, beta: float, learner
             "success": bool(ep.success), "failure": ep.failure, "final_position_error_m": float(ep.final_position_error_m)}
 
 
+_DEMO_ENVS: dict = {}
+"""This process's demo envs of :func:`demo_episode`, one per (env id, noise, env settings): a Ray
+worker is long-lived, and building the env (the model, its compile) costs more than an episode."""
+
+
 def demo_episode(env_id: str, seed: int, action_noise: float, env_kwargs: dict | None, expert: dict | None = None) -> dict:
-    """One of iteration 0's expert episodes in a fresh demo env (a Ray task of
-    :func:`collect_demos`): :func:`collect_episode`'s record with ``seed`` and ``ok`` (False: the
-    task has no plan)."""
+    """One of iteration 0's expert episodes (a Ray task of :func:`collect_demos`), in this process's
+    demo env of those settings (reset by the seed, as one env is in :func:`train_dagger`):
+    :func:`collect_episode`'s record with ``seed`` and ``ok`` (False: the task has no plan)."""
     from baselines.expert.demos import make_env
 
-    env = make_env(env_id, action_noise=action_noise, **(env_kwargs or {}))
-    try:
-        rec = collect_episode(env, EpisodeExpert(env_id, env, expert), seed, 1.0)
-    finally:
-        env.close()
+    key = (env_id, float(action_noise), repr(sorted((env_kwargs or {}).items())))
+    env = _DEMO_ENVS.get(key)
+    if env is None:
+        env = _DEMO_ENVS[key] = make_env(env_id, action_noise=action_noise, **(env_kwargs or {}))
+    rec = collect_episode(env, EpisodeExpert(env_id, env, expert), seed, 1.0)
     return {"seed": int(seed), "ok": False, "success": False} if rec is None else {"seed": int(seed), "ok": True, **rec}
 
 
@@ -433,7 +438,7 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
             if it == 0:  # iteration 0's statistics, then frozen: later data must not move the clone's inputs
                 losses = behaviour_clone(model, demos, cfg.bc_epochs, cfg.bc_batch_size, cfg.bc_learning_rate,
                                          vecnormalize=venv, seed=seed, lr_schedule=cfg.bc_lr_schedule,
-                                         weights=weights(demos))
+                                         weights=weights(demos), progress=show)
                 venv.obs_rms = FrozenRunningMeanStd.of(venv.obs_rms)
             else:
                 if cfg.retrain == "scratch":
@@ -441,7 +446,7 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
                 epochs = cfg.bc_epochs if cfg.retrain == "scratch" else cfg.bc_epochs_per_iteration
                 losses = behaviour_clone(model, demos, epochs, cfg.bc_batch_size, cfg.bc_learning_rate,
                                          vecnormalize=venv, seed=seed + it, set_statistics=False,
-                                         lr_schedule=cfg.bc_lr_schedule, weights=weights(demos))
+                                         lr_schedule=cfg.bc_lr_schedule, weights=weights(demos), progress=show)
             row["bc_loss"] = float(losses[-1])
             row["wall_time_s"] = time.perf_counter() - t_start
             log.append(row)

@@ -129,7 +129,8 @@ def release_weights(demos: Transitions, latched: slice, grasp: tuple[int, int], 
 
 def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int = 256, lr: float = 1e-3,
                     vecnormalize=None, seed: int = 0, set_statistics: bool = True,
-                    lr_schedule: str = "constant", weights: np.ndarray | None = None) -> list[float]:
+                    lr_schedule: str = "constant", weights: np.ndarray | None = None,
+                    progress: bool = False) -> list[float]:
     """Pretrain an SB3 PPO or SAC policy on (obs, action) pairs; returns the loss per epoch.
 
     PPO: maximize the Gaussian policy's log-likelihood of the expert actions. SAC: regress the
@@ -139,7 +140,7 @@ def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int
     iterations, whose warm-started clone must see the inputs it was trained on).
     ``lr_schedule``: "constant", or "cosine" (the learning rate annealed to 0 over the epochs).
     ``weights``: per-row loss weights (the loss is their weighted mean; :func:`release_weights`),
-    None for the plain mean.
+    None for the plain mean. ``progress``: a bar over the epochs (loss, ETA) on a terminal.
     """
     if lr_schedule not in BC_LR_SCHEDULES:
         raise ConfigError(f"bc_lr_schedule: expected one of {list(BC_LR_SCHEDULES)}, got {lr_schedule!r}")
@@ -165,7 +166,10 @@ def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int
     gen = th.Generator().manual_seed(seed)
     losses = []
     policy.set_training_mode(True)
-    for _ in range(epochs):
+    from eva_gym.cli import progress as progress_bar
+
+    bar = progress_bar(range(epochs), desc="behaviour cloning", unit="epoch", quiet=not progress)
+    for _ in bar:
         perm = th.randperm(len(obs_t), generator=gen)
         total = 0.0
         for i in range(0, len(perm), batch_size):
@@ -183,6 +187,8 @@ def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int
                 sched.step()
             total += loss.item() * len(idx)
         losses.append(total / len(perm))
+        bar.set_postfix_str(f"loss {losses[-1]:.3g}", refresh=False)
+    bar.close()
     policy.set_training_mode(False)
     return losses
 

@@ -129,10 +129,10 @@ def run_length(algo: str, env_id: str, steps: int) -> int:
     return -(-steps // rollout) * rollout
 
 
-def _bc_agent(env_id: str, episodes: int, seed: int, run_dir: Path, workers: int) -> tuple[bool, dict]:
+def _bc_agent(env_id: str, episodes: int, seed: int, run_dir: Path, workers: int, show: bool) -> tuple[bool, dict]:
     """bc: reuse the run in ``run_dir`` if it was made with today's bc settings and ``episodes``
     demonstrations, else clone one there (:func:`train.dagger.train_dagger`, preset ``bc``, its
-    demonstrations on ``workers`` Ray workers); (reused, extra facts)."""
+    demonstrations on ``workers`` Ray workers; ``show``: its bars, episodes then epochs); (reused, extra facts)."""
     import dataclasses
 
     import yaml
@@ -146,23 +146,23 @@ def _bc_agent(env_id: str, episodes: int, seed: int, run_dir: Path, workers: int
     reused = bool(done) and done.get("method") == "dagger" and done.get("env_id") == env_id \
         and done.get("seed") == seed and done.get("dagger") == want
     if not reused:
-        train_dagger(env_id, run_dir, seed, over, overwrite=True, progress=False, preset="bc", workers=workers)
+        train_dagger(env_id, run_dir, seed, over, overwrite=True, progress=show, preset="bc", workers=workers)
     rows = json.loads((run_dir / "dagger.json").read_text())
     return reused, {"demo_episodes": episodes, "labels": int(sum(r["labels"] for r in rows)),
                     "demo_success": int(rows[0]["success"])}
 
 
 def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path, demos: str | None = None,
-              workers: int = 0) -> dict:
+              workers: int = 0, show: bool = False) -> dict:
     """Train the agent (from ``demos`` for ppo_bc; bc: from its own demonstrations, ``steps`` episodes
-    of them on ``workers`` Ray workers), or reuse a finished run with the same steps, dataset and
+    of them on ``workers`` Ray workers; ``show``: the training's own progress bars), or reuse a finished run with the same steps, dataset and
     hyperparameters (today's train/hyperparams); returns its facts and policy."""
     from train.policy_eval import sb3_policy
     from train.run import RunSpec, is_finished_run, load_run, train
 
     extra = {}
     if algo == "bc":
-        reused, extra = _bc_agent(env_id, steps, seed, run_dir, workers)
+        reused, extra = _bc_agent(env_id, steps, seed, run_dir, workers, show)
     else:
         reused = is_finished_run(run_dir, AGENT_ALGORITHMS[algo], env_id, steps, demos)
     if not reused and algo != "bc":
@@ -172,7 +172,7 @@ def get_agent(algo: str, env_id: str, steps: int, seed: int, run_dir: Path, demo
         # rollouts, 10 times for 200 steps of a 2048-step rollout)
         train(RunSpec(AGENT_ALGORITHMS[algo], env_id, steps, seed, run_dir, demos,
                       eval_freq=run_length(algo, env_id, steps) if small else max(steps // 10, 1),
-                      eval_episodes=2 if small else 10, progress_bar=False, overwrite=True))
+                      eval_episodes=2 if small else 10, progress_bar=show, overwrite=True))
     model, vecnorm, cfg = load_run(run_dir)
     act = sb3_policy(model, vecnorm)
     return {"algo": algo, "steps": steps, "seed": seed, "run": str(run_dir), "reused": bool(reused), "demos": demos,
@@ -226,7 +226,8 @@ def evaluate_task(env_id: str, seeds: list[int], algos: list[str], budget: str, 
         what = f"{steps:,} DART demonstrations" if algo == "bc" else f"{steps:,} steps"
         with stage(bar, f"{env_id}: {shown(algo)} ({what}; trained unless a finished run is there)"):
             agents[algo] = get_agent(algo, env_id, steps, train_seed, runs / budget / env_id / f"{algo}_s{train_seed}",
-                                     (demos or {}).get(env_id) if algo == "ppo_bc" else None, workers)
+                                     (demos or {}).get(env_id) if algo == "ppo_bc" else None, workers,
+                                     show=bar is not None and not bar.disable)
 
     env = StartKick(gym.make(env_id), **KICK)
     eval_wall = {}
