@@ -4,8 +4,9 @@
 #
 # EvaHandrail-v0, measured (results/rl/bc_scaling/README.md; 4 initialization seeds, 8 kicked
 # evaluation starts each, 80 epochs, cosine rate, 256x256 policy): 40 demonstrations reached the
-# goal from 1, 1, 8 and 1 of 8 starts, 80 from 8, 8, 1 and 4, 160 from 8, 8, 7 and 8. On 2 cores
-# the 160 episodes take ~3 min and the clone ~1.5 min.
+# goal from 1, 1, 8 and 1 of 8 starts, 80 from 8, 8, 1 and 4, 160 from 8, 8, 7 and 8 (with 40
+# epochs, made in the run: 8 and 5 of 8 on seeds 0 and 1). In the quickstart (`python -m
+# train.compare --budget small`, 2 cores, 2 Ray workers) this entry took 439 s, demonstrations and clone.
 EvaHandrail-v0: &handrail
   demo_episodes: 160
   iterations: 0
