@@ -379,8 +379,9 @@ def test_compare_cli_refuses_bad_input_and_keeps_an_earlier_report(tmp_path, cap
     new = ["--out", str(tmp_path / "new"), "--runs", str(tmp_path / "runs")]
     for argv, says in ((["--tasks", "EvaReach-v0"], "--tasks"), (["--tasks"], "--tasks"), (["--seeds"], "--seeds"),
                        (["--seeds", "-1"], "--seeds"), (["--algos", "dqn"], "--algos"), (["--algos"], "--algos"),
-                       (["--timesteps", "sac:100"], "ALGO=N"), (["--timesteps", "sac=abc"], "sac=abc"),
-                       (["--timesteps", "sac=0"], ">= 1"), (["--timesteps", "td3=10"], "td3"),
+                       (["--timesteps", "sac:100"], "ALGO=N"), (["--timesteps", "bc=abc"], "bc=abc"),
+                       (["--timesteps", "bc=0"], ">= 1"), (["--timesteps", "td3=10"], "td3"),
+                       (["--timesteps", "sac=100"], "not among --algos ['bc']"), (["--workers", "-1"], "--workers"),
                        (["--budget", "huge"], "--budget"), (["--train-seed", "-2"], "--train-seed"),
                        (["--demos", "EvaReach-v0=eva/x-v0"], "not a task"),
                        (["--algos", "ppo_bc", "--tasks", "EvaHandrail-v0", "--demos", "EvaHandrail-v0=eva/nothing-v0"],
