@@ -477,7 +477,7 @@ def parse_args(argv=None):
     p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--env", required=True, help="EvaHandrail-v0, EvaMultiHandrail-v0, EvaCrawl-v0, EvaCrawl-v1")
     p.add_argument("--seed", type=cli.integer(0), default=0)
-    p.add_argument("--out", default=None, help="run folder (default: runs/dagger_{env}_s{seed})")
+    p.add_argument("--out", default=None, help="run folder (default: runs/{preset}_{env}_s{seed})")
     p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
     p.add_argument("--preset", choices=list(PRESETS), default="dagger",
                    help="dagger: train/hyperparams/dagger.yml; bc: behaviour cloning alone on DART demonstrations "
