@@ -1,6 +1,7 @@
 """DAgger (train/dagger.py): its settings are checked before anything runs, the expert's takeover
 keeps the learner's mistakes out of the executed actions, and a run folder is an ordinary PPO run."""
 import json
+from importlib import resources
 import subprocess
 import sys
 
@@ -35,7 +36,7 @@ def test_settings_are_checked_by_name():
 
 def test_the_bc_preset_is_dagger_yml_with_bc_yml_on_top():
     base, bc = resolve("EvaHandrail-v0"), resolve("EvaHandrail-v0", preset="bc")
-    table = yaml.safe_load(open("train/hyperparams/bc.yml"))["EvaHandrail-v0"]
+    table = yaml.safe_load((resources.files("train") / "hyperparams" / "bc.yml").read_text())["EvaHandrail-v0"]
     assert bc.iterations == 0 and bc.demo_episodes == table["demo_episodes"] and bc.bc_epochs == table["bc_epochs"]
     assert bc.demo_action_noise == base.demo_action_noise > 0  # DART, as dagger.yml says
     assert resolve("EvaHandrail-v0", {"demo_episodes": 3}, preset="bc").demo_episodes == 3  # overrides last

@@ -1,5 +1,6 @@
 """train.sweep: the grid, its checks before Ray starts, and a small sweep on embedded Ray Tune."""
 import json
+from importlib import resources
 import subprocess
 import sys
 
@@ -46,7 +47,7 @@ def test_a_level_reaches_the_env_of_its_trial():
     # a bc trial runs train.dagger's bc preset (bc.yml on top of dagger.yml)
     (bc,) = check(SweepSpec("EvaHandrail-v0", ["bc"], [0], [None]))
     assert bc["name"].startswith("bc_s0") and bc["settings"]["iterations"] == 0
-    assert bc["settings"]["demo_episodes"] == yaml.safe_load(open("train/hyperparams/bc.yml"))["EvaHandrail-v0"]["demo_episodes"]
+    assert bc["settings"]["demo_episodes"] == yaml.safe_load((resources.files("train") / "hyperparams" / "bc.yml").read_text())["EvaHandrail-v0"]["demo_episodes"]
 
 
 @pytest.mark.parametrize("args, match", [

@@ -293,6 +293,18 @@ def collect_demos(env_id: str, cfg: "DaggerConfig", seeds: list[int], workers: i
     return [got[s] if got[s]["ok"] else None for s in seeds]
 
 
+def is_finished_run(run_dir: Path, env_id: str, seed: int, overrides: dict | None = None, preset: str = "dagger") -> bool:
+    """Whether ``run_dir`` holds a finished :func:`train_dagger` run of ``env_id`` and ``seed`` with
+    today's settings of ``preset`` and ``overrides`` (its ``config.yml``; as
+    :func:`train.run.is_finished_run` does for ``python -m train``)."""
+    cfg_path = Path(run_dir) / "config.yml"
+    if not cfg_path.exists():
+        return False
+    done = yaml.safe_load(cfg_path.read_text()) or {}
+    return (done.get("method") == "dagger" and done.get("env_id") == env_id and done.get("seed") == seed
+            and done.get("dagger") == dataclasses.asdict(resolve(env_id, overrides, preset=preset)))
+
+
 # ----------------------------------------------------------------------------- the loop
 def check_env(env_id: str) -> None:
     """ConfigError unless ``env_id`` is a task the planner's expert can label (a crawl id)."""

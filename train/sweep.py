@@ -42,9 +42,10 @@ from pathlib import Path
 
 from eva_gym import cli
 from train.config import ALGORITHMS, ConfigError, parse_override
+from train.dagger import PRESETS
 
 PROG = "python -m train.sweep"
-METHODS = (*ALGORITHMS, "dagger", "bc")
+METHODS = (*ALGORITHMS, *PRESETS)
 """What a trial can train: the algorithms of ``python -m train``, and ``python -m train.dagger``'s
 presets (``dagger``; ``bc``: behaviour cloning on DART demonstrations made in the trial)."""
 COPIED = ("config.yml", "evaluations.json", "evaluations.csv", "eval_curve.png", "dagger.json", "bc_losses.json")
@@ -140,7 +141,7 @@ def trial_overrides(spec: SweepSpec, algo: str, levels: tuple[int, ...] | None) 
 
 def _resolved(spec: SweepSpec, algo: str, overrides: dict) -> dict:
     """The settings a trial of ``algo`` runs with (checked; ConfigError names a bad one)."""
-    if algo in ("dagger", "bc"):
+    if algo in PRESETS:
         from train.dagger import check_env, resolve as resolve_dagger
 
         check_env(spec.env_id)
@@ -202,7 +203,7 @@ def run_trial(trial: dict, fixed: dict) -> dict:
 
     run_dir = Path(fixed["runs"]) / trial["name"]
     t0 = time.perf_counter()
-    if trial["algo"] in ("dagger", "bc"):
+    if trial["algo"] in PRESETS:
         from train.dagger import train_dagger
 
         train_dagger(fixed["env_id"], run_dir, trial["seed"], trial["overrides"], overwrite=True, progress=False,

@@ -133,18 +133,10 @@ def _bc_agent(env_id: str, episodes: int, seed: int, run_dir: Path, workers: int
     """bc: reuse the run in ``run_dir`` if it was made with today's bc settings and ``episodes``
     demonstrations, else clone one there (:func:`train.dagger.train_dagger`, preset ``bc``, its
     demonstrations on ``workers`` Ray workers; ``show``: its bars, episodes then epochs); (reused, extra facts)."""
-    import dataclasses
-
-    import yaml
-
-    from train.dagger import resolve as resolve_bc, train_dagger
+    from train.dagger import is_finished_run, train_dagger
 
     over = {"demo_episodes": episodes, "eval_episodes": 0}  # this job evaluates it itself
-    want = dataclasses.asdict(resolve_bc(env_id, over, preset="bc"))
-    cfg_path = run_dir / "config.yml"
-    done = yaml.safe_load(cfg_path.read_text()) if cfg_path.exists() else {}
-    reused = bool(done) and done.get("method") == "dagger" and done.get("env_id") == env_id \
-        and done.get("seed") == seed and done.get("dagger") == want
+    reused = is_finished_run(run_dir, env_id, seed, over, preset="bc")
     if not reused:
         train_dagger(env_id, run_dir, seed, over, overwrite=True, progress=show, preset="bc", workers=workers)
     rows = json.loads((run_dir / "dagger.json").read_text())
