@@ -232,3 +232,68 @@ def test_behaviour_cloning_learns_to_crawl_within_a_ci_budget(tmp_path):
     ev = json.loads((out / "evaluations.json").read_text())[-1]
     assert ev["success_rate"] >= 2 / 8, ev
     assert ev["final_position_error_m"] <= 0.05, ev
+
+
+@pytest.fixture(scope="module")
+def tiny_clone(tmp_path_factory):
+    """A finished train.dagger run: one expert demonstration, cloned for 2 epochs (no evaluation)."""
+    return train_dagger("EvaHandrail-v0", tmp_path_factory.mktemp("clone") / "bc", seed=0, progress=False, preset="bc",
+                        overrides={"demo_episodes": 1, "bc_epochs": 2, "eval_episodes": 0})
+
+
+def test_ppo_starts_from_a_clone_and_keeps_its_labels_as_the_demonstration_term(tmp_path, tiny_clone):
+    # `python -m train --init RUN`: the clone's weights and observation statistics, no cloning of
+    # its own, the clone's labels interleaved after every PPO update at demos.yml's fine-tuning rate.
+    from train.run import RunSpec, init_source, load_run, train
+
+    clone, clone_norm, _ = load_run(tiny_clone)
+    z = np.load(tiny_clone / "labels.npz")
+    obs = z["observations"][::25].astype(np.float64)
+
+    def actions(model, norm):
+        return model.predict(norm.normalize_obs(obs), deterministic=True)[0]
+
+    spec = RunSpec("ppo", "EvaHandrail-v0", 64, seed=3, out=tmp_path / "ft", init=str(tiny_clone), eval_episodes=1,
+                   eval_freq=10_000, progress_bar=False, overrides={"n_steps": 32, "batch_size": 32, "n_epochs": 1})
+    src = init_source(spec)
+    demos = src.transitions()
+    assert len(demos) == len(z["labels"]) and np.array_equal(demos.actions, z["labels"])
+    out = train(spec)
+    cfg = yaml.safe_load((out / "config.yml").read_text())
+    assert cfg["init"] == str(tiny_clone) and cfg["demos"] is None
+    hp = cfg["hyperparams"]
+    assert hp["policy_kwargs"] == yaml.safe_load((tiny_clone / "config.yml").read_text())["hyperparams"]["policy_kwargs"]
+    assert not any(k in hp for k in ("bc_epochs", "bc_episodes", "bc_lr_schedule", "bc_release_weight"))
+    assert hp["learning_rate"] == pytest.approx(3e-5) and hp["bc_interleave_batches"] == 10
+    assert not (out / "bc_losses.json").exists()  # nothing was cloned here
+    tuned, tuned_norm, _ = load_run(out)
+    # the frozen statistics are the clone's, and 2 updates at 3e-5 (plus the interleaved labels)
+    # leave the clone's actions nearly where they were; a fresh policy's are far from them
+    assert np.array_equal(tuned_norm.obs_rms.mean, clone_norm.obs_rms.mean)
+    a0, a1 = actions(clone, clone_norm), actions(tuned, tuned_norm)
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    fresh = PPO("MlpPolicy", gym.make("EvaHandrail-v0"), seed=3, policy_kwargs=tuned.policy_kwargs, device="cpu")
+    assert np.abs(a1 - a0).max() < 0.05
+    assert np.abs(actions(fresh, tuned_norm) - a0).mean() > 5 * np.abs(a1 - a0).mean()
+
+
+@pytest.mark.parametrize("change,match", [
+    ({"algo": "sac"}, "--init: PPO only"),
+    ({"demos": "eva/handrail-dart40-v0"}, "give one"),
+    ({"env_id": "EvaMultiHandrail-v0"}, "cloned on EvaHandrail-v0, not on --env EvaMultiHandrail-v0"),
+    ({"overrides": {"bc_epochs": 5}}, "bc_epochs do not apply"),
+    ({"overrides": {"policy_kwargs": "dict(net_arch=[8])"}}, "policy_kwargs must be the clone's"),
+    ({"overrides": {"normalize": False}}, "normalize must be true"),
+    ({"init": "tests"}, "not a finished `python -m train.dagger` run folder"),
+])
+def test_a_bad_init_is_refused_before_anything_is_built(tmp_path, tiny_clone, change, match):
+    from train.run import RunSpec, train
+
+    spec = RunSpec("ppo", "EvaHandrail-v0", 64, out=tmp_path / "r", init=str(tiny_clone), progress_bar=False)
+    for k, v in change.items():
+        setattr(spec, k, v)
+    with pytest.raises(ConfigError, match=match):
+        train(spec)
+    assert not (tmp_path / "r").exists()

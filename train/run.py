@@ -42,6 +42,9 @@ class RunSpec:
     verbose: int = 0
     overwrite: bool = False
     """Replace an existing run folder (else train refuses it)."""
+    init: str | None = None
+    """A finished ``python -m train.dagger`` run folder (a behaviour clone): PPO starts from its
+    policy and observation statistics, and its labels are the demonstration term (:func:`init_source`)."""
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, monitor_dir: Path | None, vec_env: str):
@@ -91,10 +94,13 @@ def train(spec: RunSpec) -> Path:
     if spec.env_id not in gym.registry:
         ids = sorted(k for k in gym.registry if k.startswith("Eva"))
         raise ConfigError(f"env: unknown id {spec.env_id!r}; eva_gym ids: {', '.join(ids)}")
-    cfg = resolve(spec.algo, spec.env_id, spec.overrides, demos=bool(spec.demos))
+    init = init_source(spec) if spec.init else None
+    cfg = resolve(spec.algo, spec.env_id, spec.overrides, demos=bool(spec.demos or init))
+    if init is not None:
+        cfg = init.settle(cfg, spec.overrides)
     bc_keys = sorted(k for k in cfg if k.startswith("bc_"))
-    if bc_keys and not spec.demos:
-        raise ConfigError(f"{', '.join(bc_keys)}: behaviour-cloning settings need --demos DATASET")
+    if bc_keys and not (spec.demos or init):
+        raise ConfigError(f"{', '.join(bc_keys)}: behaviour-cloning settings need --demos DATASET (or --init RUN)")
     ppo_only = [k for k in ("bc_critic_warmup_steps", "bc_interleave_batches") if cfg.get(k)]
     if ppo_only and spec.algo != "ppo":
         raise ConfigError(f"{', '.join(ppo_only)}: PPO only (SAC keeps its demonstrations in the replay buffer)")
@@ -114,14 +120,113 @@ def train(spec: RunSpec) -> Path:
         from train.from_demos import load_transitions
 
         demos = load_transitions(spec.demos, str(cfg.get("bc_episodes", "all")))  # fail early, before building anything
+    elif init is not None:
+        demos = init.transitions()
 
     final = run_folder(spec)
     with atomic_dir(final, spec.overwrite) as out:
-        _train_into(out, final.name, spec, cfg, pk, timesteps, demos)
+        _train_into(out, final.name, spec, cfg, pk, timesteps, demos, init)
     return final
 
 
-def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timesteps: int, demos) -> None:
+CLONE_ONLY_KEYS = ("bc_epochs", "bc_episodes", "bc_learning_rate", "bc_lr_schedule", "bc_release_weight")
+"""Behaviour-cloning settings that a run started from a clone (``--init``) has no use for."""
+
+
+@dataclass
+class InitSource:
+    """A finished ``python -m train.dagger`` run that a PPO run starts from (``--init RUN``)."""
+
+    run: Path
+    config: dict
+
+    def settle(self, cfg: dict, overrides: dict) -> dict:
+        """The run's settings with the clone's: its network (the weights must fit) and its env
+        kwargs (the tasks it was cloned on) over the YAML's, an ``env_kwargs`` override on top; the
+        cloning-only keys dropped, refused when asked for by name."""
+        asked = sorted(k for k in CLONE_ONLY_KEYS if k in overrides)
+        if asked:
+            raise ConfigError(f"--init: {', '.join(asked)} do not apply: the run {self.run} is the clone "
+                              "(no behaviour cloning runs here; its labels feed bc_interleave_batches)")
+        mine = self.config.get("hyperparams", {}).get("policy_kwargs")
+        if "policy_kwargs" in overrides and policy_kwargs(overrides["policy_kwargs"]) != policy_kwargs(mine):
+            raise ConfigError(f"--init: policy_kwargs must be the clone's ({mine}); got {overrides['policy_kwargs']!r}")
+        if not cfg.get("normalize"):
+            raise ConfigError("--init: normalize must be true (the clone acts on normalized observations)")
+        out = {k: v for k, v in cfg.items() if k not in CLONE_ONLY_KEYS}
+        out["policy_kwargs"] = mine
+        out["env_kwargs"] = {**(cfg.get("env_kwargs") or {}), **(self.config.get("env_kwargs") or {}),
+                             **(overrides.get("env_kwargs") or {})}
+        return out
+
+    def transitions(self):
+        """The clone's demonstrations: the labels made in its run (``labels.npz``) and those of the
+        Minari datasets it was cloned on."""
+        from train.from_demos import Transitions, load_transitions
+
+        obs, act = [], []
+        if (self.run / "labels.npz").is_file():
+            z = np.load(self.run / "labels.npz")
+            obs.append(np.asarray(z["observations"], np.float64))
+            act.append(np.asarray(z["labels"], np.float32))
+        for ds in self.datasets:
+            tr = load_transitions(ds)
+            obs.append(tr.obs)
+            act.append(tr.actions)
+        o = np.concatenate(obs)
+        return Transitions(obs=o, actions=np.concatenate(act), rewards=np.zeros(len(o), np.float32), next_obs=o,
+                           dones=np.zeros(len(o), np.float32))
+
+    @property
+    def datasets(self) -> list[str]:
+        demos = (self.config.get("dagger") or {}).get("demos")
+        return [] if demos is None else [demos] if isinstance(demos, str) else list(demos)
+
+    def load_into(self, model, vecnorm) -> None:
+        """The clone's policy weights into ``model``, its observation statistics into ``vecnorm``."""
+        import pickle
+
+        from stable_baselines3 import PPO
+
+        src = PPO.load(self.run / "model.zip", device="cpu")
+        model.policy.load_state_dict(src.policy.state_dict())
+        with open(self.run / "vecnormalize.pkl", "rb") as f:
+            saved = pickle.load(f)
+        vecnorm.obs_rms = saved.obs_rms
+
+
+def init_source(spec: RunSpec) -> InitSource:
+    """``spec.init`` (a run folder, or a shipped policy's name) checked before anything is built: a
+    ConfigError names what is wrong."""
+    if spec.algo != "ppo":
+        raise ConfigError(f"--init: PPO only (a train.dagger run is a PPO policy), got --algo {spec.algo}")
+    if spec.demos:
+        raise ConfigError("--init and --demos: give one; the clone's own labels are its demonstrations")
+    from train.policies import names as shipped
+
+    run = Path(spec.init)
+    if not run.is_dir() and str(spec.init) in shipped():
+        from train.policies import path
+
+        run = path(str(spec.init))
+    cfg_path = run / "config.yml"
+    cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else None
+    if not isinstance(cfg, dict) or cfg.get("method") != "dagger":
+        raise ConfigError(f"--init {spec.init}: not a finished `python -m train.dagger` run folder "
+                          f"(its config.yml with method: dagger) nor a shipped clone")
+    missing = [f for f in ("model.zip", "vecnormalize.pkl") if not (run / f).is_file()]
+    src = InitSource(run, cfg)
+    if not (run / "labels.npz").is_file() and not src.datasets:
+        missing.append("labels.npz (and no datasets in its config)")
+    if missing:
+        raise ConfigError(f"--init {spec.init}: {', '.join(missing)} missing")
+    if cfg.get("env_id") != spec.env_id:
+        raise ConfigError(f"--init {spec.init}: cloned on {cfg.get('env_id')}, not on --env {spec.env_id}")
+    return src
+
+
+def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timesteps: int, demos,
+                init: InitSource | None = None) -> None:
     """The run of :func:`train`, written into the folder ``out`` (to be renamed ``name``)."""
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import BaseCallback
@@ -151,7 +256,13 @@ def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timest
         model = Algo(cfg["policy"], venv, seed=spec.seed, policy_kwargs=pk, tensorboard_log=str(out / "tb"),
                      verbose=spec.verbose, device="cpu", **algo_kwargs)
 
-        if demos is not None:
+        if init is not None:
+            init.load_into(model, vecnorm)
+            if cfg.get("bc_freeze_obs_normalization", False):
+                from train.from_demos import FrozenRunningMeanStd
+
+                vecnorm.obs_rms = FrozenRunningMeanStd.of(vecnorm.obs_rms)
+        elif demos is not None:
             from train.from_demos import behaviour_clone, release_weights
 
             weights = release_weights(demos, venv.get_attr("observation_structure", [0])[0]["latched"],
@@ -216,7 +327,7 @@ def _train_into(out: Path, name: str, spec: RunSpec, cfg: dict, pk: dict, timest
         if vecnorm is not None:
             vecnorm.save(str(out / "vecnormalize.pkl"))
         resolved = {"algo": spec.algo, "env_id": spec.env_id, "seed": spec.seed, "timesteps": timesteps,
-                    "demos": spec.demos, "hyperparams": cfg, "env_kwargs": env_kwargs, "eval_freq": eval_freq,
+                    "demos": spec.demos, **({"init": str(init.run)} if init else {}), "hyperparams": cfg, "env_kwargs": env_kwargs, "eval_freq": eval_freq,
                     "eval_seeds": seeds, "wall_time_s": wall, "steps_per_s": model.num_timesteps / wall,
                     "versions": _versions()}
         (out / "config.yml").write_text(yaml.safe_dump(resolved, sort_keys=False))

@@ -40,3 +40,10 @@ ppo:
     bc_epochs: 120
     bc_episodes: successful
     policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-0.5)"
+  # The family: PPO fine-tuning of a family clone (`python -m train --algo ppo --env EvaCrawl-v1
+  # --init RUN`, RUN a `python -m train.dagger --env EvaCrawl-v1 --preset bc` run) at the rate and
+  # with the demonstration term that kept the EvaHandrail-v0 clone.
+  EvaCrawl-v1: &family
+    <<: *crawl
+  EvaCrawl-v0:
+    <<: *family
