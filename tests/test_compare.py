@@ -201,3 +201,62 @@ def test_compare_ppo_bc_needs_a_dataset_and_trains_from_it(tmp_path, monkeypatch
     assert sorted(r["policy"] for r in rows) == ["expert", "plan", "ppo_bc"]
     cfg = (tmp_path / "runs" / "small" / "EvaHandrail-v0" / "ppo_bc_s0" / "config.yml").read_text()
     assert "demos: eva/test-dart-v0" in cfg and "bc_interleave_batches: 10" in cfg
+
+
+def _seq(spec: dict, T: float = 10.0):
+    """A GraspSequence from {hand: [(t_start, rail), ...]} (each held 0.5 s; the start grasp on rail 0)."""
+    from eva_gym.episodes import GraspInterval, GraspSequence
+
+    seq = GraspSequence(duration_s=T)
+    for h in HANDS:
+        seq.intervals[h].append(GraspInterval(h, 0.0, 0.4, 0, np.zeros(3), 0.0, start="start", end="release"))
+        for t, rail in spec.get(h, []):
+            seq.intervals[h].append(GraspInterval(h, t, t + 0.5, rail, np.zeros(3), 0.0))
+    return seq
+
+
+def test_family_departures_name_another_rail_and_grasp_counts_up_to_the_episode_end():
+    from train.compare.family import departure, rails
+
+    plan = _seq({"left": [(1, 1), (3, 1), (9.5, 1)], "right": [(2, 0), (4, 2)]})
+    assert rails(plan, "left") == [1] and rails(plan, "right") == [0, 2] and rails(plan, "left", before_s=2) == [1]
+    same = _seq({"left": [(1.1, 1), (3.2, 1)], "right": [(2, 0), (4.1, 2)]})
+    assert departure(same, plan, end_s=9.0) == []  # the plan's latch at 9.5 s comes after a success at 9 s
+    assert departure(same, plan, end_s=10.0) == ["fewer grasps"]
+    other = _seq({"left": [(1, 3), (3, 1)], "right": [(2, 0), (4, 2), (6, 2)]})
+    assert departure(other, plan, end_s=9.0) == ["another rail", "more grasps"]
+
+
+def test_family_compare_refuses_mixed_or_bad_arguments(capsys):
+    from train.compare.job import main
+
+    assert main(["--suite", "test", "--algos", "bc"]) == 2
+    assert "--algos belong to the built-in crawls" in capsys.readouterr().err
+    assert main(["--agents", "bc-EvaCrawl-v1"]) == 2
+    assert "give --suite too" in capsys.readouterr().err
+    assert main(["--suite", "nope"]) == 2
+    assert "suite 'nope'" in capsys.readouterr().err
+    assert main(["--suite", "test", "--agents", "no-such-policy"]) == 2
+    assert "no-such-policy" in capsys.readouterr().err
+
+
+def test_family_compare_on_a_test_task(tmp_path):
+    # One level-0 `test` task: the plan, its expert (which reaches it) and the shipped family clone,
+    # each with its metric row, rails and departure, and the report's tables and figures.
+    from train.compare.job import main
+
+    out = tmp_path / "fam"
+    assert main(["--suite", "test", "--suite-tasks", "1", "--out", str(out), "--quiet"]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    rows = {r["policy"]: r for r in m["rows"]}
+    assert set(rows) == {"plan", "expert", "bc-EvaCrawl-v1"} and m["agents"] == ["bc-EvaCrawl-v1"]
+    assert rows["plan"]["success"] and rows["expert"]["success"]
+    assert rows["expert"]["final_position_error_m"] <= 0.03 and rows["expert"]["level"] == "0"
+    assert rows["expert"]["rails_left"] == rows["plan"]["rails_left"] and isinstance(rows["expert"]["departure"], list)
+    assert 0.2 <= rows["plan"]["goal_distance_m"] <= 1.2  # the generator's level-0 range
+    assert rows["expert"]["iou_left"] > 0.8
+    text = (out / "report.md").read_text()
+    assert "| 0 | expert | 1 | 1.00 |" in text and "## Where the grasp sequence departs from the plan" in text
+    assert f"| {rows['plan']['task']} | 0 | " in text.split("## Per task")[1]  # one row per task
+    assert (out / "paths.png").stat().st_size > 10_000 and (out / "success_vs_distance.png").stat().st_size > 5_000
+    assert main(["--suite", "test", "--suite-tasks", "1", "--out", str(out), "--quiet"]) == 2  # not over it

@@ -3,6 +3,11 @@
     python -m train.compare [--budget small|full] [--tasks ID ...] [--seeds 0 1 2] [--algos bc sac ppo [ppo_bc]]
                             [--demos ID=DATASET ...] [--timesteps ALGO=N ...] [--train-seed 0] [--workers W]
                             [--runs runs/compare] [--out DIR] [--overwrite] [--quiet]
+    python -m train.compare --suite test|ood|FILE.yaml|DIR [--suite-tasks N] [--agents NAME|RUN ...] [--out DIR]
+
+The second form is the comparison across the task family (:mod:`train.compare.family`): the plan,
+its expert and trained agents (run folders or shipped policies) on every task of a suite, per level.
+The rest of this docstring is the first form, on the built-in crawls.
 
 Per task: the plan (solved in this run, :func:`baselines.expert.rollout.solved_plan`), the executed expert
 (:class:`baselines.expert.PlanExpert` with :func:`baselines.expert.rollout.expert_params`, one set for
@@ -276,7 +281,12 @@ def check_demos(tasks: list[str], demos: dict) -> None:
 def parse_args(argv=None) -> argparse.Namespace:
     """The command line, with ``--out`` defaulting per budget (DEFAULT_OUT)."""
     p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    p.add_argument("--budget", choices=("small", "full"), default="small")
+    p.add_argument("--budget", choices=("small", "full"), default=None, help="small (the default) or full")
+    p.add_argument("--suite", default=None,
+                   help="the family comparison instead: a suite (train, test, ood), a YAML file or a folder of them")
+    p.add_argument("--suite-tasks", type=cli.integer(1), default=None, help="--suite: its first N tasks (default: all)")
+    p.add_argument("--agents", nargs="*", default=None, metavar="NAME|RUN",
+                   help="--suite: trained agents, run folders or shipped policies (default: the shipped crawl-family ones)")
     p.add_argument("--tasks", nargs="*", default=None,
                    help=f"task ids, of {list(ENV_SCENARIOS)} (default: {DEFAULT_TASKS['small']} for --budget small, all for full)")
     p.add_argument("--seeds", nargs="*", type=cli.integer(0), default=[0, 1, 2], help="evaluation reset seeds")
@@ -294,6 +304,16 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="Ray workers (embedded Ray) for bc's demonstrations; 0 or 1: in this process (default: the CPUs, at most 8)")
     p.add_argument("--quiet", action="store_true", help="no progress bar nor per-task lines")
     args = p.parse_args(argv)
+    if args.suite is not None:
+        mixed = [f for f, v in (("--budget", args.budget), ("--tasks", args.tasks), ("--algos", args.algos),
+                                ("--timesteps", args.timesteps), ("--demos", args.demos)) if v]
+        if mixed:
+            p.error(f"--suite compares trained agents (--agents) on a suite's tasks; {', '.join(mixed)} "
+                    "belong to the built-in crawls' comparison")
+        return args
+    if args.suite_tasks is not None or args.agents is not None:
+        p.error("--suite-tasks and --agents belong to the family comparison: give --suite too")
+    args.budget = args.budget or "small"
     if args.out is None:
         args.out = DEFAULT_OUT[args.budget]
     if args.algos is None:
@@ -308,6 +328,8 @@ def main(argv=None) -> int:
     from train.config import parse_demos
 
     args = parse_args(argv)
+    if args.suite is not None:
+        return _family_main(args, argv)
     try:
         bad = [t for t in args.tasks if t not in ENV_SCENARIOS]
         if bad or not args.tasks:
@@ -354,6 +376,29 @@ def main(argv=None) -> int:
             w.writerows(rows)
         write_report(out, results, args.seeds, args.algos, args.budget, command.strip(), wall, KICK)
     print(f"[compare] wrote {args.out / 'report.md'} in {wall:.0f} s")
+    return 0
+
+
+def _family_main(args, argv) -> int:
+    """``--suite``: :func:`train.compare.family.run_family`, every input checked before any physics."""
+    from eva_gym.suites import load_suite
+    from train.policies import resolve_run
+
+    from .family import FAMILY_FILES, FAMILY_OUT, default_agents, run_family, suite_name
+
+    try:
+        load_suite(args.suite, 1)
+        agents = default_agents() if args.agents is None else list(args.agents)
+        for a in agents:
+            resolve_run(a)
+    except (ValueError, FileNotFoundError) as e:
+        raise cli.UsageError(str(e)) from None
+    out = args.out or FAMILY_OUT / suite_name(args.suite)
+    cli.refuse_existing(out, args.overwrite, owned=FAMILY_FILES)
+    command = "python -m train.compare " + " ".join(argv if argv is not None else sys.argv[1:])
+    t0 = time.perf_counter()
+    report = run_family(args.suite, args.suite_tasks, agents, out, args.overwrite, command.strip(), args.quiet)
+    print(f"[compare] wrote {report} in {time.perf_counter() - t0:.0f} s")
     return 0
 
 

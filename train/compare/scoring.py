@@ -72,8 +72,9 @@ class EpisodeRecord:
     actuator_force_Nm: np.ndarray
 
 
-def record_episode(env, policy, seed: int, on_reset=None) -> EpisodeRecord:
-    """Run one episode of ``policy(obs, info) -> action`` in ``env`` from ``env.reset(seed=seed)``.
+def record_episode(env, policy, seed: int, on_reset=None, options: dict | None = None) -> EpisodeRecord:
+    """Run one episode of ``policy(obs, info) -> action`` in ``env`` from ``env.reset(seed=seed, options=options)``
+    (``options``: e.g. a crawl env's ``{"scenario": task}``).
 
     ``on_reset()`` is called after the reset (e.g. an expert's own reset).
     """
@@ -81,7 +82,7 @@ def record_episode(env, policy, seed: int, on_reset=None) -> EpisodeRecord:
     m, d = u.model, u.data
     torso = u.torso_body_id
     arm_act = u.arm_actuator_ids
-    obs, info = env.reset(seed=int(seed))
+    obs, info = env.reset(seed=int(seed), options=options)
     if on_reset is not None:
         on_reset()
     log = EpisodeLog(info, int(seed))
