@@ -235,6 +235,7 @@ def test_rl_zoo3_trains_our_env(tmp_path, conf):
     assert list((tmp_path / "logs" / "ppo").glob("EvaHandrail-v0_*/EvaHandrail-v0.zip"))
 
 
+@pytest.mark.slow  # ~150 s of a known failure: kept out of the fast suite (its 10-minute budget), run with -m slow
 @pytest.mark.xfail(strict=True, reason=(
     "issue 19 physics (RK4, drives, armature 0.1): this SAC configuration no longer learns EvaReach-v0 "
     "in 10k steps (best 0.1 at 2k, then 0.0 to 20k; also 0.0 to 10k with collision_weight 0), "
