@@ -23,11 +23,11 @@ redraws are counted (:func:`draw`, :func:`rejection_rate`). Levels nest, so a cu
 | T | 1 + 3 (N - 1) s | same | same |
 
 Heights: start and goal torso at the nominal height over the surface (two-entry positions), or,
-where a rail runs under the torso's path, at :func:`eva_gym.scene.torso_floor_z` (three entries).
+where a rail runs under the torso's path, just over :func:`eva_gym.scene.torso_floor_z` (three entries:
+:func:`eva_gym.scene.settle_heights`, the rule a scenario file's omitted heights follow too).
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -36,7 +36,7 @@ import numpy as np
 from eva_gym.reach import BOX_MARGIN_M, goal_graspables, graspables_in_box, rails_meet_boxes, start_holds
 from eva_gym.robot import RobotInfo, robot_info, rpy_to_matrix, wrap_angle
 from eva_gym.scenario import Handrail, Pose, Scenario, ScenarioError, Surface, Weights
-from eva_gym.scene import torso_floor_z
+from eva_gym.scene import settle_heights
 
 LEVELS = (0, 1, 2)
 MAX_DRAWS = 200
@@ -199,11 +199,6 @@ def _propose(rng: np.random.Generator, seed: int, level: int, rb: RobotInfo) -> 
                   grasps_per_hand=n, start=start, goal=goal, surface=surface, handrails=handrails,
                   weights=Weights(),
                   description=f"eva_gym.generator.generate(seed={seed}, level={level})")
-    floor = torso_floor_z(sc, rb)
-    if np.isfinite(floor):
-        z = lambda p: round(max(rb.nominal_torso_z(surface, *p.xy), floor + 0.005), 4)  # noqa: E731
-        # built like the rest of the task (the constructor, as above; Scenario.replace would
-        # validate it all again through from_dict, a third of a draw's time)
-        sc = dataclasses.replace(sc, start=Pose((*start.position, z(start)), start.rpy, start.grasping),
-                                 goal=Pose((*goal.position, z(goal)), goal.rpy))
-    return sc
+    # built like the rest of the task (the constructor, as above; Scenario.replace would validate
+    # it all again through from_dict, a third of a draw's time)
+    return settle_heights(sc, rb)

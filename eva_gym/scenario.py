@@ -15,7 +15,9 @@ all take, so that they are measured on the same work. It loads from and saves to
     weights: {force: [1, 1, 0], torso_velocity: [1, 1, 1]}
 
 Positions are the torso CoM in the world frame, m; a position with two entries puts the torso at
-its nominal height above the surface (see :func:`eva_gym.robot.RobotInfo.nominal_torso_z`).
+its nominal height above the surface (see :func:`eva_gym.robot.RobotInfo.nominal_torso_z`), raised
+where a rail runs under the torso's straight path so that its lower face clears the rail
+(:func:`eva_gym.scene.settle_heights`: the loaded scenario then has three entries there).
 Every malformed file is refused with a :class:`ScenarioError` that names the field.
 """
 from __future__ import annotations
@@ -282,6 +284,11 @@ class Scenario:
             weights=Weights.from_dict(d.get("weights", {}), f"{where}.weights"),
             description=desc,
         )
+        if sc.start.z is None or sc.goal.z is None:  # an omitted height clears a rail under the path
+            from eva_gym.robot import robot_info
+            from eva_gym.scene import settle_heights
+
+            sc = settle_heights(sc, robot_info())
         return sc
 
     def to_dict(self) -> dict:

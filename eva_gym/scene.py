@@ -207,6 +207,30 @@ def rails_under_torso(scenario: Scenario, robot: RobotInfo) -> list[int]:
     return [i for i, r in enumerate(scenario.handrails) if _segment_distance_2d(a, b, *r.endpoints_W(scenario.surface)) < reach]
 
 
+FLOOR_MARGIN_M = 0.005
+"""An omitted height raised over a rail goes this far above :func:`torso_floor_z`, m."""
+
+
+def settle_heights(scenario: Scenario, robot: RobotInfo) -> Scenario:
+    """The scenario with its omitted start and goal heights (two-entry positions: the nominal
+    height over the surface) raised where a rail runs under the torso's path, to
+    :func:`torso_floor_z` + :data:`FLOOR_MARGIN_M` (three entries then); unchanged when no rail
+    does, or when both heights are given (a height given below the floor is the planner's to
+    refuse, naming it). The generator's tasks and every scenario file go through this rule."""
+    floor = torso_floor_z(scenario, robot)
+    if not np.isfinite(floor) or (scenario.start.z is not None and scenario.goal.z is not None):
+        return scenario
+    import dataclasses
+
+    def lift(p):
+        if p.z is not None:
+            return p
+        z = round(max(robot.nominal_torso_z(scenario.surface, *p.xy), floor + FLOOR_MARGIN_M), 4)
+        return dataclasses.replace(p, position=(*p.position, z))
+
+    return dataclasses.replace(scenario, start=lift(scenario.start), goal=lift(scenario.goal))
+
+
 def torso_floor_z(scenario: Scenario, robot: RobotInfo) -> float:
     """Lowest torso-origin height (world z, m) at which the torso's lower face clears, by
     :data:`RAIL_CLEARANCE_M`, every rail under its path (:func:`rails_under_torso`); -inf when none.

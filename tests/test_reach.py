@@ -121,3 +121,21 @@ def test_torso_floor_over_a_rail_under_the_path():
     assert rails_under_torso(mid, rb) == [2]
     # lower face (half height below the origin) RAIL_CLEARANCE_M over the rail's top (axis + radius)
     assert torso_floor_z(mid, rb) == pytest.approx(0.1 + RAIL_RADIUS_M + rb.torso_half_extent_B[2] + RAIL_CLEARANCE_M)
+
+
+def test_an_omitted_height_clears_a_rail_under_the_path_and_a_given_one_is_kept():
+    # A scenario file's two-entry position means the nominal height; over a rail that runs under
+    # the torso's path that height would put the torso's lower face on the rail (the planner
+    # refuses it), so loading raises it just over the floor, as the generator's tasks are.
+    from eva_gym.scene import FLOOR_MARGIN_M
+
+    rb = robot_info()
+    sc = load_scenario("along_rail")
+    assert sc.start.z is None and sc.goal.z is None  # nothing under along_rail's path: left implicit
+    rails = [r.to_dict() for r in sc.handrails] + [{"start": [-0.4, 0.0], "end": [1.4, 0.0], "standoff": 0.1}]
+    mid = sc.replace(handrails=rails)
+    floor = torso_floor_z(mid, rb)
+    assert floor > rb.nominal_torso_z(mid.surface, 0.0, 0.0)
+    assert mid.start.z == mid.goal.z == pytest.approx(floor + FLOOR_MARGIN_M, abs=1e-4)
+    low = sc.replace(handrails=rails, start={"position": [0.0, 0.0, 0.5], "rpy": [0, 0, 0], "grasping": ["left", "right"]})
+    assert low.start.z == 0.5 and low.goal.z == pytest.approx(floor + FLOOR_MARGIN_M, abs=1e-4)  # a given height is the user's
