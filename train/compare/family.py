@@ -144,6 +144,10 @@ def _kicked(env_id: str, **kw):
     return StartKick(gym.make(env_id, **kw), **KICK)
 
 
+class _NoPlan(Exception):
+    """The expert's env task had no plan."""
+
+
 def evaluate_task(k: int, task, agents: list[_Agent], expert_env) -> dict:
     """Plan, expert and agents on one task: metric rows, and the paths and sequences for the figures."""
     from baselines.expert.rollout import plan_for, plan_sequence
@@ -181,12 +185,20 @@ def evaluate_task(k: int, task, agents: list[_Agent], expert_env) -> dict:
             env, options = make_env()
             if name == "expert":
                 experts, holder = EpisodeExpert(EXPERT_ENV, env), [None]
-                rec = record_episode(env, lambda obs, info: holder[0](obs, info), k, options=options,
-                                     on_reset=lambda: holder.__setitem__(0, experts.start({})))
+
+                def start():
+                    holder[0] = experts.start({})
+                    if holder[0] is None:  # the env's task did not plan (it is the suite's, planned above)
+                        raise _NoPlan
+
+                rec = record_episode(env, lambda obs, info: holder[0](obs, info), k, options=options, on_reset=start)
             else:
                 rec = record_episode(env, policy, k, options=options)
         except ScenarioError as e:  # a task this env cannot start (e.g. a goal no hand can hold)
             rows.append({**base, "policy": name, "success": False, "failure": "refused", "reason": str(e)})
+            continue
+        except _NoPlan:
+            rows.append({**base, "policy": name, "success": False, "failure": "plan_failed"})
             continue
         row = _derived(rollout_metrics(rec, plan_seq))
         seq = rec.episode.sequence
@@ -264,7 +276,7 @@ def task_table(rows: list[dict], agents: list[str]) -> list[str]:
                 cells.append(f"x ({r.get('failure') if r else '-'})")
                 continue
             what = "ok" if r["success"] else f"x ({r.get('failure') or 'not reached'})"
-            dep = ", ".join(r.get("departure") or []) or "as planned"
+            dep = "no plan to compare" if r.get("departure") is None else ", ".join(r["departure"]) or "as planned"
             cells.append(f"{what}, {100 * r['final_position_error_m']:.1f} cm, {dep}")
         first = next(iter(by.values()))
         out.append(f"| {task} | {first['level']} | {first['goal_distance_m']:.2f} | " + " | ".join(cells) + " |")
