@@ -227,8 +227,14 @@ def test_family_departures_name_another_rail_and_grasp_counts_up_to_the_episode_
     assert departure(other, plan, end_s=9.0) == ["another rail", "more grasps"]
 
 
-def test_family_compare_refuses_mixed_or_bad_arguments(capsys):
+def test_family_compare_refuses_mixed_or_bad_arguments(capsys, tmp_path):
     from train.compare.job import main
+
+    reach = tmp_path / "reach_run"
+    reach.mkdir()
+    (reach / "config.yml").write_text("algo: ppo\nenv_id: EvaReach-v0\n")
+    assert main(["--suite", "test", "--agents", str(reach)]) == 2
+    assert "trained on EvaReach-v0, which takes no crawl task" in capsys.readouterr().err
 
     assert main(["--suite", "test", "--algos", "bc"]) == 2
     assert "--algos belong to the built-in crawls" in capsys.readouterr().err

@@ -283,7 +283,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p = cli.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--budget", choices=("small", "full"), default=None, help="small (the default) or full")
     p.add_argument("--suite", default=None,
-                   help="the family comparison instead: a suite (train, test, ood), a YAML file or a folder of them")
+                   help="the family comparison instead: a suite (train, test, ood), a YAML file or a folder of them "
+                   "(task k from reset seed k; --seeds, --runs, --train-seed and --workers are the built-in comparison's)")
     p.add_argument("--suite-tasks", type=cli.integer(1), default=None, help="--suite: its first N tasks (default: all)")
     p.add_argument("--agents", nargs="*", default=None, metavar="NAME|RUN",
                    help="--suite: trained agents, run folders or shipped policies (default: the shipped crawl-family ones)")
@@ -389,8 +390,14 @@ def _family_main(args, argv) -> int:
     try:
         load_suite(args.suite, 1)
         agents = default_agents() if args.agents is None else list(args.agents)
+        from eva_gym.registration import CRAWL_IDS
+        import yaml
+
         for a in agents:
-            resolve_run(a)
+            env_id = (yaml.safe_load((resolve_run(a) / "config.yml").read_text()) or {}).get("env_id")
+            if env_id not in (*CRAWL_IDS, *ENV_SCENARIOS):
+                raise ValueError(f"--agents {a}: trained on {env_id}, which takes no crawl task; expected a run "
+                                 f"of {', '.join((*CRAWL_IDS, *ENV_SCENARIOS))}")
     except (ValueError, FileNotFoundError) as e:
         raise cli.UsageError(str(e)) from None
     out = args.out or FAMILY_OUT / suite_name(args.suite)
