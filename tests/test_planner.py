@@ -647,10 +647,13 @@ def test_goal_yaw_is_the_nearest_turn_from_the_start():
 
 
 def test_a_start_below_the_rail_floor_is_refused_naming_the_field():
-    # a rail under the torso's path at a 0.10 m standoff: the nominal height (0.50 m) puts the
-    # torso's lower face into it; the planner says which field to raise, before any solve
+    # a rail under the torso's path at a 0.10 m standoff: a given start height of 0.50 m (the
+    # nominal) puts the torso's lower face into it; the planner says which field to raise, before
+    # any solve (an omitted height is raised over the rail when the scenario loads:
+    # tests/test_reach.py)
     sc = load_scenario("along_rail")
-    mid = sc.replace(handrails=[r.to_dict() for r in sc.handrails] + [{"start": [-0.4, 0.0], "end": [1.4, 0.0], "standoff": 0.1}])
+    mid = sc.replace(handrails=[r.to_dict() for r in sc.handrails] + [{"start": [-0.4, 0.0], "end": [1.4, 0.0], "standoff": 0.1}],
+                     start={"position": [0.0, 0.0, 0.5], "rpy": [0, 0, 0], "grasping": ["left", "right"]})
     res = plan_scenario(mid)
     assert not res.success and res.reason.startswith("start.position") and "rail(s) [2]" in res.reason
     assert res.attempts == []
