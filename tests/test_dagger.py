@@ -211,6 +211,7 @@ def test_a_task_the_planner_cannot_solve_is_refused_before_any_episode(tmp_path)
     sc["name"] = "rails_under_the_torso"
     for rail, y in zip(sc["handrails"], (0.2, -0.2)):
         rail["start"][1] = rail["end"][1] = y
+    sc["start"]["position"] = [0.0, 0.0, 0.5]  # given: kept, below the floor over those rails (an omitted one is raised)
     f = tmp_path / "under.yaml"
     f.write_text(yaml.safe_dump(sc, sort_keys=False))
     with pytest.raises(ConfigError, match="planner cannot solve the task 'rails_under_the_torso'.*start.position"):
