@@ -226,8 +226,10 @@ def test_behaviour_cloning_learns_to_crawl_within_a_ci_budget(tmp_path):
     # Measured with these settings: 7/8 (seed 0) and 5/8 (seed 1); with 80 epochs 8, 5 and 4 of 8
     # on seeds 0-2 (results/rl/bc_scaling/). A broken clone, or the 40 demonstrations of
     # results/rl/bc_release/, gives 0-1 of 8.
+    # (batch 256 at rate 1e-3, the settings measured for it; the preset's entry has batch 1024 for 160)
     out = train_dagger("EvaHandrail-v0", tmp_path / "bc", seed=0, progress=False, preset="bc", workers=2,
-                       overrides={"demo_episodes": 80, "bc_epochs": 40, "eval_episodes": 8})
+                       overrides={"demo_episodes": 80, "bc_epochs": 40, "eval_episodes": 8, "bc_batch_size": 256,
+                                  "bc_learning_rate": 1e-3})
     rows = json.loads((out / "dagger.json").read_text())
     assert rows[0]["episodes"] == 80 and rows[0]["labels"] > 30_000
     ev = json.loads((out / "evaluations.json").read_text())[-1]

@@ -177,8 +177,9 @@ def behaviour_clone(model, demos: Transitions, epochs: int = 20, batch_size: int
             if is_sac:
                 per_row = ((policy.actor(obs_t[idx], deterministic=True) - act_t[idx]) ** 2).mean(dim=1)
             else:
-                _, log_prob, _ = policy.evaluate_actions(obs_t[idx], act_t[idx])
-                per_row = -log_prob
+                # the actor's likelihood alone: evaluate_actions would also run the value head and
+                # the entropy, which the loss does not use (same losses, bit for bit; ~1/3 faster)
+                per_row = -policy.get_distribution(obs_t[idx]).log_prob(act_t[idx])
             loss = per_row.mean() if w_t is None else (w_t[idx] * per_row).sum() / w_t[idx].sum()
             opt.zero_grad()
             loss.backward()
@@ -247,7 +248,7 @@ def make_finetune_callbacks(model, demos: Transitions, vecnormalize=None, critic
             policy.set_training_mode(True)
             for _ in range(interleave_batches):
                 idx = th.randint(len(obs_t), (batch_size,), generator=self._gen)
-                _, log_prob, _ = policy.evaluate_actions(obs_t[idx], self._act[idx])
+                log_prob = policy.get_distribution(obs_t[idx]).log_prob(self._act[idx])
                 loss = -interleave_weight * log_prob.mean()
                 policy.optimizer.zero_grad()
                 loss.backward()
