@@ -99,12 +99,14 @@ def _equal_time_row(k: int, env_id: str, task, model, vecnorm) -> dict:
     from baselines.expert.rollout import planner_parameters, rollout
     from baselines.planner.formulation import clear_solver_cache
     from baselines.planner.solve import plan_scenario
+    from eva_gym.registration import CRAWL_IDS
     from eva_gym.suites import evaluate
     from train.policy_eval import sb3_policy
 
     hand_yaw = env_id != "EvaHandrail-v0"  # the family's tasks: the hand-yaw expert, as benchmarks.family
-    env = gym.make(env_id, **({} if env_id.startswith("EvaCrawl") else {"scenario": task.scenario}))
-    obs, _ = env.reset(seed=k, **({"options": {"scenario": task.scenario}} if env_id.startswith("EvaCrawl") else {}))
+    crawl = env_id in CRAWL_IDS  # one env for every task, the task given at reset (as eva_gym.suites.evaluate)
+    env = gym.make(env_id, **({} if crawl else {"scenario": task.scenario}))
+    obs, _ = env.reset(seed=k, options={"scenario": task.scenario} if crawl else None)
     x = vecnorm.normalize_obs(obs) if vecnorm is not None else obs
     decision_s = 1e-6 * median_call_us(lambda: model.predict(x, deterministic=True), 300, warmup=20)
     budget = decision_s * math.ceil(task.scenario.duration / env.unwrapped.dt - 1e-9)

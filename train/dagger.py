@@ -444,9 +444,7 @@ def _dagger_into(out: Path, name: str, env_id: str, cfg: DaggerConfig, seed: int
                 bar.set_postfix_str(f"it {it} beta {beta:.2f} reached {row['success']}/{row['episodes']}", refresh=False)
             if not obs_all:
                 raise RuntimeError(f"dagger {env_id}: no episode had a plan in iteration 0 ({row['skipped']} skipped)")
-            obs = np.concatenate(obs_all)
-            demos = Transitions(obs=obs, actions=np.concatenate(lab_all), rewards=np.zeros(len(obs), np.float32),
-                                next_obs=obs, dones=np.zeros(len(obs), np.float32))
+            demos = Transitions.of_labels(np.concatenate(obs_all), np.concatenate(lab_all))
             if it == 0:  # iteration 0's statistics, then frozen: later data must not move the clone's inputs
                 losses = behaviour_clone(model, demos, cfg.bc_epochs, cfg.bc_batch_size, cfg.bc_learning_rate,
                                          vecnormalize=venv, seed=seed, lr_schedule=cfg.bc_lr_schedule,

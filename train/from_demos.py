@@ -25,6 +25,14 @@ class Transitions:
     def __len__(self) -> int:
         return len(self.actions)
 
+    @classmethod
+    def of_labels(cls, obs: np.ndarray, actions: np.ndarray) -> "Transitions":
+        """(observation, expert label) pairs with no rewards or successors: what behaviour cloning
+        and the demonstration term use (DAgger's labels, a clone's labels.npz)."""
+        obs = np.asarray(obs, np.float64)
+        zeros = np.zeros(len(obs), np.float32)
+        return cls(obs=obs, actions=np.asarray(actions, np.float32), rewards=zeros, next_obs=obs, dones=zeros.copy())
+
 
 def load_transitions(dataset_id: str, episodes: str = "all") -> Transitions:
     """The transitions of a local Minari dataset (``MINARI_DATASETS_PATH`` says where they live).

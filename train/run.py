@@ -167,15 +167,13 @@ class InitSource:
         obs, act = [], []
         if (self.run / "labels.npz").is_file():
             z = np.load(self.run / "labels.npz")
-            obs.append(np.asarray(z["observations"], np.float64))
-            act.append(np.asarray(z["labels"], np.float32))
+            obs.append(z["observations"])
+            act.append(z["labels"])
         for ds in self.datasets:
             tr = load_transitions(ds)
             obs.append(tr.obs)
             act.append(tr.actions)
-        o = np.concatenate(obs)
-        return Transitions(obs=o, actions=np.concatenate(act), rewards=np.zeros(len(o), np.float32), next_obs=o,
-                           dones=np.zeros(len(o), np.float32))
+        return Transitions.of_labels(np.concatenate(obs), np.concatenate(act))
 
     @property
     def datasets(self) -> list[str]:
@@ -202,15 +200,13 @@ def init_source(spec: RunSpec) -> InitSource:
         raise ConfigError(f"--init: PPO only (a train.dagger run is a PPO policy), got --algo {spec.algo}")
     if spec.demos:
         raise ConfigError("--init and --demos: give one; the clone's own labels are its demonstrations")
-    from train.policies import names as shipped
+    from train.policies import resolve_run
 
-    run = Path(spec.init)
-    if not run.is_dir() and str(spec.init) in shipped():
-        from train.policies import path
-
-        run = path(str(spec.init))
-    cfg_path = run / "config.yml"
-    cfg = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else None
+    try:
+        run = resolve_run(spec.init)  # a run folder, else a shipped policy of that name
+        cfg = yaml.safe_load((run / "config.yml").read_text())
+    except ValueError:
+        cfg = None
     if not isinstance(cfg, dict) or cfg.get("method") != "dagger":
         raise ConfigError(f"--init {spec.init}: not a finished `python -m train.dagger` run folder "
                           f"(its config.yml with method: dagger) nor a shipped clone")

@@ -34,6 +34,7 @@ from __future__ import annotations
 import csv
 import json
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -96,7 +97,7 @@ def departure(seq, plan_seq, end_s: float) -> list[str]:
 
 def goal_distance_m(sc) -> float:
     """Horizontal distance from the start to the goal torso position, m."""
-    return float(np.linalg.norm(np.asarray(sc.goal.position[:2], float) - np.asarray(sc.start.position[:2], float)))
+    return float(np.linalg.norm(sc.goal.xy - sc.start.xy))
 
 
 class _Agent:
@@ -151,10 +152,10 @@ class _NoPlan(Exception):
 def evaluate_task(k: int, task, agents: list[_Agent], expert_env) -> dict:
     """Plan, expert and agents on one task: metric rows, and the paths and sequences for the figures."""
     from baselines.expert.rollout import plan_for, plan_sequence
-    from baselines.planner.trajectory import rot_matrices
     from train.dagger import EpisodeExpert
 
     from .job import _derived
+    from .report import plan_torso_path
     from .scoring import plan_metrics, record_episode, rollout_metrics
 
     sc = task.scenario
@@ -166,8 +167,7 @@ def evaluate_task(k: int, task, agents: list[_Agent], expert_env) -> dict:
     plan_seq = None
     if res.success:
         plan_seq = plan_sequence(res.plan)
-        S = res.plan.sample_rate(100.0)
-        paths["plan"] = (S["r"] - np.einsum("nij,j->ni", rot_matrices(S["rpy"]), res.plan.robot.com_offset_B))[:, :2]
+        paths["plan"] = plan_torso_path(res.plan)[:, :2]
         row = _derived(plan_metrics(res.plan))
         rows.append({**base, "policy": "plan", "plan_s": plan_s, **row,
                      "rails_left": rails(plan_seq, "left"), "rails_right": rails(plan_seq, "right"), "departure": []})
@@ -237,8 +237,6 @@ def level_table(rows: list[dict], policies: list[str]) -> list[str]:
                 return f"{np.mean(v):.2f}" if v else "-"
 
             def common(key):
-                from collections import Counter
-
                 c = Counter(tuple(r[key]) for r in ok if r.get(key) is not None)
                 return "-" if not c else str(list(c.most_common(1)[0][0]))
 
@@ -374,8 +372,6 @@ def write_report(out: Path, suite: str, rows: list[dict], agents: list[str], com
              "planned, any hand), and in brackets how many of them still reached the goal.", "",
              *departure_table(rows, agents), "",
              "## Failures", ""]
-    from collections import Counter
-
     for p in policies[1:]:
         c = Counter(r.get("failure") or "not reached" for r in rows if r["policy"] == p and not r["success"])
         lines.append(f"- {p}: " + (", ".join(f"{k} {v}" for k, v in c.most_common()) or "none"))

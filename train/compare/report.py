@@ -79,14 +79,21 @@ def draw_timelines(env_id: str, res: dict, seed: int, policies: list[str], out: 
     return path
 
 
+def plan_torso_path(plan, rate_hz: float = 100.0) -> np.ndarray:
+    """The plan's torso origin (world, m; n x 3) sampled at ``rate_hz``: o = r - R(rpy) c, the
+    system CoM r less the CoM's offset c in the torso frame (``robot.com_offset_B``)."""
+    from baselines.planner.trajectory import rot_matrices
+
+    S = plan.sample_rate(rate_hz)
+    return S["r"] - np.einsum("nij,j->ni", rot_matrices(S["rpy"]), plan.robot.com_offset_B)
+
+
 def draw_paths(env_id: str, res: dict, seeds: list[int], policies: list[str], out: Path) -> Path:
     """Torso origin paths from above (world x, y), with the rails and each policy's grasp points."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from baselines.planner.trajectory import rot_matrices
 
     plan = res["plan"]
     sc = plan.scenario
@@ -95,8 +102,7 @@ def draw_paths(env_id: str, res: dict, seeds: list[int], policies: list[str], ou
         a, b = rail.endpoints_W(sc.surface)
         ax.plot([a[0], b[0]], [a[1], b[1]], "-", color="0.75", lw=6, solid_capstyle="round", zorder=0)
         ax.text(a[0], a[1] + 0.03, f"rail {i}", fontsize=7, color="0.4")
-    S = plan.sample_rate(100.0)
-    o = S["r"] - np.einsum("nij,j->ni", rot_matrices(S["rpy"]), plan.robot.com_offset_B)
+    o = plan_torso_path(plan)
     marks = {"left": "^", "right": "v"}
     for p in policies:
         c = POLICY_COLORS.get(p, "tab:purple")
